@@ -2,7 +2,9 @@
  * bench_main.c - timing harness of bench_codegen.py.
  *   bench_main check FILE   : rows of 21 inputs -> max |gen - hand| / max(1, |gen|)
  *   bench_main call FILE    : ns per call of cpf_controller and hand_controller
+ *                             (medians of 101 interleaved blocks)
  *   bench_main fleet N K    : robot-steps per second of cpf_fleet_run, ring graph
+ *                             (median of 101 blocks of K/101 steps)
  * Inputs per row: state[6] path[5] gains[7] leader[2] lxi.
  */
 #define _POSIX_C_SOURCE 199309L
@@ -78,6 +80,19 @@ static double time_calls(void (*fn)(int, double *), int n, long reps) {
   return (now() - t0) / ((double)reps * n) * 1e9;
 }
 
+#define ROUNDS 101
+static double gen_ns[ROUNDS], hand_ns[ROUNDS];
+
+static int compare(const void *a, const void *b) {
+  const double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+static double median(double *v, int n) {
+  qsort(v, (size_t)n, sizeof v[0], compare);
+  return v[n / 2];
+}
+
 static cpf_state fleet_states[MAX_ROBOTS];
 static cpf_work fleet_work[MAX_ROBOTS];
 static cpf_path fleet_paths[MAX_ROBOTS];
@@ -100,16 +115,27 @@ int main(int argc, char **argv) {
     return 0;
   }
   if (argc == 3 && argv[1][0] == 'c') {
-    int n = load(argv[2]);
+    /* Short blocks of each, interleaved (alternating which goes first), so that a
+     * slow spell of the machine hits both; the medians of the blocks are printed. */
+    int n = load(argv[2]), k;
     if (n <= 0) return 2;
     time_calls(generated, n, 20); /* warm up */
     time_calls(hand, n, 20);
-    printf("%.3f %.3f\n", time_calls(generated, n, 200), time_calls(hand, n, 200));
+    for (k = 0; k < ROUNDS; ++k) {
+      if (k % 2) {
+        gen_ns[k] = time_calls(generated, n, 4);
+        hand_ns[k] = time_calls(hand, n, 4);
+      } else {
+        hand_ns[k] = time_calls(hand, n, 4);
+        gen_ns[k] = time_calls(generated, n, 4);
+      }
+    }
+    printf("%.3f %.3f\n", median(gen_ns, ROUNDS), median(hand_ns, ROUNDS));
     return 0;
   }
   if (argc == 4 && argv[1][0] == 'f') {
-    int n = atoi(argv[2]), i;
-    long steps = atol(argv[3]);
+    int n = atoi(argv[2]), i, k;
+    long steps = atol(argv[3]), block;
     double t0, t;
     cpf_fleet fleet;
     if (n < 1 || n > MAX_ROBOTS || steps < 1) return 2;
@@ -124,10 +150,15 @@ int main(int argc, char **argv) {
     fleet.n = n; fleet.paths = fleet_paths; fleet.nbr_start = nbr_start; fleet.nbr = nbr;
     fleet.gains = (cpf_gains){1.0, 0.8, 1.0, 2.0, 0.5, 2.0, 1.0};
     fleet.leader = (cpf_leader){0.1, 0.0};
-    t0 = now();
-    if (cpf_fleet_run(&fleet, 0.01, steps, fleet_states, fleet_work, NULL) != CPF_OK) return 1;
-    t = now() - t0;
-    printf("%.6e %.17g\n", (double)n * (double)steps / t, fleet_states[0].x);
+    /* ROUNDS blocks of steps / ROUNDS steps each; the median block rate is printed. */
+    block = steps / ROUNDS > 0 ? steps / ROUNDS : 1;
+    for (k = 0; k < ROUNDS; ++k) {
+      t0 = now();
+      if (cpf_fleet_run(&fleet, 0.01, block, fleet_states, fleet_work, NULL) != CPF_OK) return 1;
+      t = now() - t0;
+      gen_ns[k] = (double)n * (double)block / t;
+    }
+    printf("%.6e %.17g\n", median(gen_ns, ROUNDS), fleet_states[0].x);
     return 0;
   }
   fputs("usage: bench_main check|call FILE | fleet N STEPS\n", stderr);

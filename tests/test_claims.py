@@ -10,7 +10,7 @@ from cpfkit.symbolic.control_law import PathFollowingLaw
 from cpfkit.verification import path_following
 from cpfkit.verification.registry import CLAIMS, ClaimError, VerifyContext, run_claims
 
-SECTION_II = ["P1", "K1", "V1", "V2", "D1", "S1", "N1"]
+SECTION_II = ["P1", "K1", "V1", "V2", "A1", "D1", "S1", "N1"]
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def test_claims_carry_equation_numbers_and_methods():
 
 def test_sampled_claims_hold_for_other_admissible_gains():
     ctx = VerifyContext(gains=Gains(k1=3.0, k2=1.0, k3=0.2, k4=7.0, eps0=0.05), seed=11)
-    assert all(r.passed for r in run_claims(["V1", "V2", "D1", "N1"], ctx))
+    assert all(r.passed for r in run_claims(["V1", "V2", "A1", "D1", "N1"], ctx))
 
 
 def test_unknown_claim_is_rejected_with_the_valid_ids():
@@ -103,6 +103,32 @@ class CasadiOnlyPhiDrift(PathFollowingLaw):
         return base * (1 + 1e-9) if isinstance(base, ca.SX) else base
 
 
+class SlopeOffByOnePercent(PathFollowingLaw):
+    """sigma' one per cent too large (sigma'' follows it)."""
+
+    def sigma_slopes(self, y_e, v, gains, ops):
+        first, second = super().sigma_slopes(y_e, v, gains, ops)
+        return first * 1.01, second * 1.01
+
+
+class WrongSigmaCurvature(PathFollowingLaw):
+    """sigma'' with the sign of its 1/q term flipped; sigma' is right."""
+
+    def sigma_slopes(self, y_e, v, gains, ops):
+        first, second = super().sigma_slopes(y_e, v, gains, ops)
+        return first, second + 2 * first * ops.sign(y_e) / (ops.abs(y_e) + gains.eps0)
+
+
+def test_wrong_sigma_slope_fails_a1_and_v1():
+    assert _fails("A1", SlopeOffByOnePercent()) and _fails("V1", SlopeOffByOnePercent())
+
+
+def test_wrong_sigma_curvature_fails_a1_and_the_sampled_part_of_v2():
+    assert _fails("A1", WrongSigmaCurvature())
+    (r,) = run_claims(["V2"], VerifyContext(law=WrongSigmaCurvature()))
+    assert not r.passed and "max rel gap" in r.detail  # exact part is for any sigma
+
+
 def test_sign_flip_in_phi_fails_v1_and_v2():
     assert _fails("V1", FlippedPhi()) and _fails("V2", FlippedPhi())
 
@@ -152,3 +178,16 @@ def test_wrong_path_geometry_fails_p1(monkeypatch):
 
     monkeypatch.setattr(path_following, "arc_position", full_angle)
     assert _fails("P1", PathFollowingLaw())
+
+
+def test_wrong_chord_form_of_the_frame_errors_fails_p1(monkeypatch):
+    true = path_following.arc_frame_errors
+
+    def sign_flipped(x, y, s, x0, y0, h0, kappa, ops):
+        x_e, y_e = true(x, y, s, x0, y0, h0, kappa, ops)
+        theta = kappa * s / 2
+        return x_e, y_e - 2 * ops.sin(theta) * s * ops.sinc(theta)  # -sin theta, not +
+
+    monkeypatch.setattr(path_following, "arc_frame_errors", sign_flipped)
+    (r,) = run_claims(["P1"])
+    assert not r.passed and "chord form" in r.detail

@@ -14,6 +14,7 @@ from cpfkit.codegen.fleet import FleetData
 from cpfkit.codegen.package import (
     _floatify,
     _mark_parameters_used,
+    _require_pointers,
     generate_package,
     library_sources,
     write_package,
@@ -96,6 +97,26 @@ def test_mark_parameters_used():
     assert "void g(void) {\n}" in out
 
 
+def test_require_pointers_drops_null_tests_only():
+    code = ("  a01=arg[3]? arg[3][1] : 0;\n  a02=arg[12]? arg[12][0] : 0;\n"
+            "  if (res[0]!=0) res[0][2]=a26;\n  if (res[1]!=0) res[1][0]=a18;\n"
+            "  a03=arg[1]? arg[2][0] : 0;\n  if (res[0]!=0) res[1][0]=a1;\n")
+    out = _require_pointers(code)
+    assert "a01=arg[3][1];" in out and "a02=arg[12][0];" in out
+    assert "  res[0][2]=a26;" in out and "  res[1][0]=a18;" in out
+    # a test of another pointer than the one accessed is left as it is
+    assert "a03=arg[1]? arg[2][0] : 0;" in out and "if (res[0]!=0) res[1][0]=a1;" in out
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_generated_functions_have_no_null_tests_and_say_so(precision):
+    files = library_sources(precision).files
+    body = files["cpf_gen.c"]
+    assert not re.search(r"arg\[\d+\]\?", body) and "!=0) res[" not in body
+    for name in ("cpf_gen.c", "cpf_gen.h"):
+        assert "Entry points need every arg[i] and res[i] non-null" in files[name]
+
+
 def test_unknown_precision_is_rejected(fleet):
     with pytest.raises(CodegenError, match="precision must be one of"):
         generate_package(fleet, "half")  # type: ignore[arg-type]
@@ -147,6 +168,25 @@ def test_rhs_is_unicycle_and_dynamics():
     assert rate[1] == pytest.approx(1.3 * math.sin(0.7))
     assert rate[2] == pytest.approx(0.4)
     np.testing.assert_allclose(rate[3:], control, rtol=1e-15)
+
+
+def test_rhs_heading_from_the_frame_is_cos_and_sin_of_psi():
+    # x_dot, y_dot use cos/sin of psi_T + psi_e (wrapped); compare with numpy's cos/sin psi
+    # far from the path heading, on many laps of a circle and on a line.
+    rng = np.random.default_rng(3)
+    count = 2000
+    psi = rng.uniform(-60, 60, count)
+    s = rng.uniform(0, 500, count)
+    v = rng.uniform(-2, 2, count)
+    kappa = rng.choice([0.0, 0.5, -0.25], count)
+    f = robot_functions()["rhs"].map(count)
+    state = np.vstack([rng.uniform(-5, 5, (2, count)), psi, v, rng.uniform(-1, 1, count), s])
+    path = np.vstack([np.zeros((2, count)), rng.uniform(-3, 3, count), kappa,
+                      np.where(kappa == 0, 1.0, 1 / np.maximum(np.abs(kappa), 1e-9))])
+    gains = np.tile([[1, 0.8, 1, 2, 0.5, 2, 1]], (count, 1)).T
+    rate = np.asarray(f(state, path, gains, np.tile([[0.1], [0.0]], count), np.zeros(count)))
+    np.testing.assert_allclose(rate[0], v * np.cos(psi), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(rate[1], v * np.sin(psi), rtol=0, atol=1e-13)
 
 
 def test_rk4_step_has_fifth_order_local_error():

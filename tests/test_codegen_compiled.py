@@ -24,11 +24,12 @@ from cpfkit.codegen.package import library_sources, write_package
 from cpfkit.codegen.robot import robot_functions
 from cpfkit.symbolic.functions import controller_function, evaluate
 
-#: Bound on ``rel`` of the float build's controller, RHS and xi (measured max 3.3e-4,
-#: 99.9 % quantile 5.4e-5 on the inputs below).
+#: Bound on ``rel`` of the float build's controller, RHS and xi (measured max 3.1e-4,
+#: 99 % quantile 1.1e-5 on the inputs below).
 FLOAT_BOUND = 1e-3
-#: Bound on the 99th percentile of ``rel`` of the float RK4 step (measured 7.4e-5; its
-#: max, 7e-2, is at eps0 < 0.1 with h = 0.2, where one step amplifies rounding).
+#: Bound on the 99th percentile of ``rel`` of the float RK4 step (measured 7.8e-5; its
+#: max, 1.1, is at eps0 = 0.09, k3 = 5 with h = 0.2, where one step amplifies rounding;
+#: the next worst is 1.8e-2).
 FLOAT_RK4_Q99 = 1e-3
 DOUBLE_BOUND = 1e-12
 
@@ -253,7 +254,8 @@ def test_no_heap_and_only_libm(objects, precision):
     assert not undefined & {"malloc", "calloc", "realloc", "free", "alloca"}
     assert undefined <= allowed, sorted(undefined - allowed)
     if precision == "float":
-        assert {"sinf", "cosf", "atan2f", "sqrtf"} <= undefined
+        assert {"atan2f", "sqrtf"} <= undefined
+        assert undefined & {"sinf", "cosf", "sincosf"}  # gcc may pair sin and cos
         assert not undefined & DOUBLE_MATH  # no double maths function is called
 
 

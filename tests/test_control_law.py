@@ -201,5 +201,7 @@ def test_law_in_float32_is_finite_at_the_edges():
     gains32 = type("G", (), {k: f32(v) for k, v in g.as_dict().items()})
     sigma = LAW.sigma(y, f32(1.0), gains32, ops)
     assert sigma.dtype == f32 and np.all(np.isfinite(sigma))
+    for slope in LAW.sigma_slopes(y, f32(1.0), gains32, ops):
+        assert slope.dtype == f32 and np.all(np.isfinite(slope))
     delta = LAW.delta(np.float32(0.3) + np.zeros(6, f32), sigma, ops)
     assert np.all(np.isfinite(delta))

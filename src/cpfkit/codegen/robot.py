@@ -31,9 +31,10 @@ import casadi as ca
 
 from cpfkit.symbolic.backend import CASADI
 from cpfkit.symbolic.coordination_law import CoordinationLaw
+from cpfkit.symbolic.frenet import heading_from_frame
 from cpfkit.symbolic.functions import controller_function
 from cpfkit.symbolic.kinematics import dynamics, unicycle
-from cpfkit.symbolic.path import Circle, Line
+from cpfkit.symbolic.path import Circle, Line, arc_tangent_angle
 
 __all__ = [
     "CONTROL_NAMES",
@@ -100,7 +101,10 @@ def _closed_loop(state: Any, path: Any, gains: Any, leader: Any, lxi: Any
         **{g: ga[g] for g in ("k1", "k2", "k3", "k4", "eps0")})
     values = {"F": coord.F, "N": pf["N"], "s_dot": pf["s_dot"], "x_e": pf["x_e"],
               "y_e": pf["y_e"], "psi_e": pf["psi_e"], "xi": coord.xi, "eta": coord.eta}
-    x_dot, y_dot, psi_dot = unicycle(st["v"], st["psi"], st["r"], CASADI)
+    # cos psi and sin psi from the frame the controller already rotated into (no new sine)
+    heading = heading_from_frame(arc_tangent_angle(st["s"], pa["h0"], pa["kappa"]),
+                                 pf["psi_e"], CASADI)
+    x_dot, y_dot, psi_dot = unicycle(st["v"], st["psi"], st["r"], CASADI, heading)
     v_dot, r_dot = dynamics(coord.F, pf["N"])
     rate = ca.vertcat(x_dot, y_dot, psi_dot, v_dot, r_dot, pf["s_dot"])
     return values, rate

@@ -8,9 +8,9 @@ floating point must differ:
 
 * ``sinc(h) = sin(h)/h``. sympy uses the quotient itself (the proofs hold on
   the dense set h != 0 and extend by continuity, see claim D1). CasADi uses a
-  branch-free-at-zero smooth extension: a Taylor series for |h| < 0.05 and the
-  quotient of a guarded argument elsewhere, so neither branch ever divides by
-  zero and its derivatives at h = 0 are the exact limits.
+  branch-free-at-zero smooth extension: a Taylor series for |h| < 0.05 and
+  ``sin(h)`` over a guarded denominator elsewhere, so neither branch ever
+  divides by zero and its derivatives at h = 0 are the exact limits.
 * ``total_derivative`` is ``sum(diff(e, x_i) * x_i_dot)`` in sympy and a
   forward-mode directional derivative (``jtimes``) in CasADi.
 """
@@ -31,15 +31,21 @@ __all__ = ["CASADI", "SINC_SERIES_RADIUS", "SYMPY", "Ops"]
 #: and its first derivative lose at most ~1e-15 to cancellation.
 SINC_SERIES_RADIUS = 0.05
 
+#: Taylor coefficients (-1)**k / (2k+1)! of sinc, k = 1..4.
+_SINC_COEFFICIENTS = (-1 / 6, 1 / 120, -1 / 5040, 1 / 362880)
+
 
 def _casadi_sinc(h: Any) -> Any:
     h2 = h * h
-    # Horner form of 1 - h^2/3! + h^4/5! - ..., with reciprocal constants (no divisions).
-    series = 1 - h2 * (1 / 6) * (1 - h2 * (1 / 20) * (1 - h2 * (1 / 42) * (
-        1 - h2 * (1 / 72) * (1 - h2 * (1 / 110)))))
-    small = ca.fabs(h) < SINC_SERIES_RADIUS
-    h_safe = ca.if_else(small, 1.0, h)
-    return ca.if_else(small, series, ca.sin(h_safe) / h_safe)
+    # Horner form of 1 - h^2/3! + h^4/5! - h^6/7! + h^8/9! (no divisions).
+    series = 0.0
+    for c in reversed(_SINC_COEFFICIENTS):
+        series = (series + c) * h2
+    series = 1 + series
+    large = ca.fabs(h) >= SINC_SERIES_RADIUS
+    # sin(h) itself (not of the guarded argument), so that it is shared with other sin(h);
+    # the quotient comes first so that C compilers see sin h next to a cos h (one sincos).
+    return ca.if_else(large, ca.sin(h) / ca.if_else(large, h, 1.0), series)
 
 
 def _sympy_total_derivative(expr: Any, variables: Sequence[Any], rates: Sequence[Any]) -> Any:
@@ -49,6 +55,17 @@ def _sympy_total_derivative(expr: Any, variables: Sequence[Any], rates: Sequence
 
 def _casadi_total_derivative(expr: Any, variables: Sequence[Any], rates: Sequence[Any]) -> Any:
     return ca.jtimes(expr, ca.vertcat(*variables), ca.vertcat(*rates))
+
+
+def _sympy_substitute(exprs: Sequence[Any], old: Sequence[Any], new: Sequence[Any]
+                      ) -> list[Any]:
+    rules = dict(zip(old, new, strict=True))
+    return [sp.sympify(e).subs(rules, simultaneous=True) for e in exprs]
+
+
+def _casadi_substitute(exprs: Sequence[Any], old: Sequence[Any], new: Sequence[Any]
+                       ) -> list[Any]:
+    return ca.substitute([ca.SX(e) for e in exprs], list(old), list(new))
 
 
 def _sympy_ceil(x: Any) -> Any:
@@ -70,6 +87,12 @@ class Ops:
     total_derivative : callable
         ``total_derivative(expr, variables, rates)``: the time derivative of
         ``expr`` when each ``variables[i]`` moves at ``rates[i]``.
+    symbol : callable, optional
+        ``symbol(name)``: a fresh real scalar symbol (a stand-in for a
+        subexpression). Only :meth:`PathFollowingLaw.terms` needs it.
+    substitute : callable, optional
+        ``substitute(exprs, old, new)``: ``exprs`` with the symbols ``old``
+        replaced by ``new`` simultaneously (a list).
     """
 
     name: str
@@ -83,6 +106,8 @@ class Ops:
     sinc: Any
     pi: Any
     total_derivative: Any
+    symbol: Any = None
+    substitute: Any = None
 
 
 SYMPY = Ops(
@@ -97,6 +122,8 @@ SYMPY = Ops(
     sinc=lambda h: sp.sin(h) / h,
     pi=sp.pi,
     total_derivative=_sympy_total_derivative,
+    symbol=lambda name: sp.Dummy(name, real=True),
+    substitute=_sympy_substitute,
 )
 
 CASADI = Ops(
@@ -111,4 +138,6 @@ CASADI = Ops(
     sinc=_casadi_sinc,
     pi=ca.pi,
     total_derivative=_casadi_total_derivative,
+    symbol=ca.SX.sym,
+    substitute=_casadi_substitute,
 )

@@ -3,9 +3,11 @@
 Every term is one method of :class:`PathFollowingLaw`, written once over an
 :class:`~cpfkit.symbolic.backend.Ops`. :meth:`PathFollowingLaw.terms` chains
 them in the only admissible order (s_dot, sigma, sigma_dot, phi, then phi_dot
-with F given, then N). ``sigma_dot`` and ``phi_dot`` are total time
-derivatives along the closed loop, obtained by the engine (sympy ``diff`` or
-CasADi forward AD), never typed by hand.
+with F given, then N). ``phi_dot`` is the total time derivative along the
+closed loop, obtained by the engine (sympy ``diff`` or CasADi forward AD).
+sigma enters it by the chain rule through the closed-form slopes of
+:meth:`PathFollowingLaw.sigma_slopes`, which claim A1 proves to be the
+derivatives of :meth:`PathFollowingLaw.sigma`.
 
 The verification claims take a law object as argument, so a deliberately
 wrong subclass (a mutant) can show that each claim is able to fail.
@@ -96,11 +98,39 @@ class PathFollowingLaw:
         nor overflows for huge ``|y_e|`` (float32 included); its derivative
         stays finite where that of ``asin`` becomes ``inf * 0``.
         """
+        return -ops.sign(v) * ops.atan2(gains.k2 * y_e, self._cos_sigma_scaled(y_e, gains, ops))
+
+    def sigma_slopes(self, y_e: Any, v: Any, gains: GainsLike, ops: Ops) -> tuple[Any, Any]:
+        """Closed forms of ``d sigma / d y_e`` and ``d^2 sigma / d y_e^2`` (claim A1).
+
+        With ``q = |y_e| + eps0``, ``u = k2 y_e / q`` has ``du/dy_e = k2 eps0 / q**2``
+        on both sides of 0, and ``sqrt(1 - u**2) = w / q``, so
+
+        ``sigma' = -sign(v) k2 (eps0 / q) / w`` and
+        ``sigma'' = -sigma' sign(y_e) (1/q + (q - k2**2 |y_e|) / w**2)``.
+
+        ``sigma'`` is continuous at ``y_e = 0`` (``-sign(v) k2 / eps0``): sigma is
+        C^1 there, and ``sigma''`` jumps (it is 0 at ``y_e = 0``, the mean of the
+        one-sided limits). They cost three divisions, where forward AD of the
+        ``atan2`` form costs six.
+        """
+        a = ops.abs(y_e)
+        q = a + gains.eps0
+        w = self._cos_sigma_scaled(y_e, gains, ops)
+        # Products of reciprocals: no intermediate overflows (q w would, for huge |y_e|),
+        # and the three divisions 1/q, 1/w and (1/q)/w are all.
+        inv_q, inv_w = 1 / q, 1 / w
+        first = -ops.sign(v) * gains.k2 * gains.eps0 * (inv_q * inv_w)
+        second = -first * ops.sign(y_e) * (inv_q + (q - gains.k2 ** 2 * a) * (inv_w * inv_w))
+        return first, second
+
+    @staticmethod
+    def _cos_sigma_scaled(y_e: Any, gains: GainsLike, ops: Ops) -> Any:
+        """``w = (|y_e| + eps0) cos sigma``, as three square roots (see :meth:`sigma`)."""
         a = ops.abs(y_e)
         # sqrt((1+k2) a + eps0) as sqrt(1+k2) sqrt(a + eps0/(1+k2)): no overflow up to max float.
-        w = (ops.sqrt((1 - gains.k2) * a + gains.eps0) * ops.sqrt(1 + gains.k2)
-             * ops.sqrt(a + gains.eps0 / (1 + gains.k2)))
-        return -ops.sign(v) * ops.atan2(gains.k2 * y_e, w)
+        return (ops.sqrt((1 - gains.k2) * a + gains.eps0) * ops.sqrt(1 + gains.k2)
+                * ops.sqrt(a + gains.eps0 / (1 + gains.k2)))
 
     def delta(self, psi_e: Any, sigma: Any, ops: Ops) -> Any:
         """Divided difference ``(sin psi_e - sin sigma) / (psi_e - sigma)``, smoothly extended.
@@ -110,7 +140,10 @@ class PathFollowingLaw:
         arguments. On the diagonal it equals ``cos psi_e``, the exact limit,
         and not 1 as printed in Proposition 1 (claim D1).
         """
-        return ops.cos((psi_e + sigma) / 2) * ops.sinc((psi_e - sigma) / 2)
+        h = (psi_e - sigma) / 2
+        # cos(m) = cos(psi_e - h): reuses cos psi_e, sin psi_e and the sin h of sinc(h).
+        cos_m = ops.cos(psi_e) * ops.cos(h) + ops.sin(psi_e) * ops.sin(h)
+        return cos_m * ops.sinc(h)
 
     def phi(self, state: ErrorState, c_c: Any, s_dot: Any, sigma: Any, sigma_dot: Any,
             delta: Any, gains: GainsLike) -> Any:
@@ -125,7 +158,7 @@ class PathFollowingLaw:
 
     def terms(self, state: ErrorState, F: Any, curvature: Callable[[Any], Any],
               gains: GainsLike, ops: Ops) -> LawTerms:
-        """Every term of Proposition 1 for one robot, with total derivatives by the engine.
+        """Every term of Proposition 1 for one robot; phi_dot by the engine and the chain rule.
 
         Parameters
         ----------
@@ -150,15 +183,25 @@ class PathFollowingLaw:
         s_dot = self.s_dot(state.x_e, state.psi_e, state.v, gains, ops)
         error_rates = error_kinematics(state, s_dot, c_c, ops)
         sigma = self.sigma(state.y_e, state.v, gains, ops)
-        # sign(v) is piecewise constant: sigma moves only through y_e.
-        sigma_dot = ops.total_derivative(sigma, [state.y_e], [error_rates[1]])
-        delta = self.delta(state.psi_e, sigma, ops)
-        phi = self.phi(state, c_c, s_dot, sigma, sigma_dot, delta, gains)
         v_dot, _ = dynamics(F, 0)
         # phi does not depend on r, so phi_dot does not depend on N.
-        phi_dot = ops.total_derivative(
-            phi, [state.x_e, state.y_e, state.psi_e, state.v, state.s],
-            [*error_rates, v_dot, s_dot])
+        variables = [state.x_e, state.y_e, state.psi_e, state.v, state.s]
+        rates = [*error_rates, v_dot, s_dot]
+        # sign(v) is piecewise constant: sigma moves only through y_e (chain rule).
+        sigma_1, sigma_2 = self.sigma_slopes(state.y_e, state.v, gains, ops)
+        y_e_dot = error_rates[1]
+        sigma_dot = sigma_1 * y_e_dot
+        sigma_ddot = (sigma_2 * y_e_dot ** 2
+                      + sigma_1 * ops.total_derivative(y_e_dot, variables, rates))
+        # phi and Delta are built on stand-ins for sigma and sigma_dot, so that phi_dot is
+        # the chain rule through sigma' and sigma'' instead of derivatives of atan2.
+        sig, sig_dot = ops.symbol("sigma"), ops.symbol("sigma_dot")
+        delta = self.delta(state.psi_e, sig, ops)
+        phi = self.phi(state, c_c, s_dot, sig, sig_dot, delta, gains)
+        phi_dot = ops.total_derivative(phi, [*variables, sig, sig_dot],
+                                       [*rates, sigma_dot, sigma_ddot])
+        delta, phi, phi_dot = ops.substitute([delta, phi, phi_dot], [sig, sig_dot],
+                                             [sigma, sigma_dot])
         N = self.torque(state, sigma, phi, phi_dot, gains)
         state_rates = (*error_rates, *dynamics(F, N), s_dot)
         return LawTerms(c_c=c_c, s_dot=s_dot, sigma=sigma, sigma_dot=sigma_dot, delta=delta,

@@ -22,9 +22,9 @@ import numpy as np
 
 from cpfkit.symbolic.backend import CASADI
 from cpfkit.symbolic.control_law import PathFollowingLaw
-from cpfkit.symbolic.frenet import frame_errors, wrap_angle
+from cpfkit.symbolic.frenet import arc_frame_errors, wrap_angle
 from cpfkit.symbolic.kinematics import ErrorState
-from cpfkit.symbolic.path import arc_position
+from cpfkit.symbolic.path import arc_tangent_angle
 
 __all__ = [
     "CONTROLLER_INPUTS",
@@ -114,9 +114,9 @@ def controller_function(law: PathFollowingLaw = _DEFAULT_LAW,
         Inputs :data:`CONTROLLER_INPUTS`, outputs :data:`CONTROLLER_OUTPUTS`.
     """
     sym = _symbols(CONTROLLER_INPUTS)
-    px, py = arc_position(sym["s"], sym["x0"], sym["y0"], sym["h0"], sym["kappa"], CASADI)
-    psi_T = sym["h0"] + sym["kappa"] * sym["s"]
-    x_e, y_e = frame_errors(sym["x"], sym["y"], px, py, psi_T, CASADI)
+    x_e, y_e = arc_frame_errors(sym["x"], sym["y"], sym["s"], sym["x0"], sym["y0"], sym["h0"],
+                                sym["kappa"], CASADI)
+    psi_T = arc_tangent_angle(sym["s"], sym["h0"], sym["kappa"])
     psi_e = wrap_angle(sym["psi"] - psi_T, CASADI)
     law_out = law_function(law)(
         x_e=x_e, y_e=y_e, psi_e=psi_e, v=sym["v"], r=sym["r"], s=sym["s"], F=sym["F"],

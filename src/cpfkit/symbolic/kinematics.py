@@ -63,9 +63,16 @@ def error_kinematics(state: ErrorState, s_dot: Any, c_c: Any, ops: Ops) -> tuple
             state.r - c_c * s_dot)
 
 
-def unicycle(v: Any, psi: Any, r: Any, ops: Ops) -> tuple[Any, Any, Any]:
-    """Inertial unicycle rates ``(x_dot, y_dot, psi_dot) = (v cos psi, v sin psi, r)``."""
-    return (v * ops.cos(psi), v * ops.sin(psi), r)
+def unicycle(v: Any, psi: Any, r: Any, ops: Ops,
+             heading: tuple[Any, Any] | None = None) -> tuple[Any, Any, Any]:
+    """Inertial unicycle rates ``(x_dot, y_dot, psi_dot) = (v cos psi, v sin psi, r)``.
+
+    ``heading``, if given, is ``(cos psi, sin psi)`` already at hand (for
+    instance from :func:`~cpfkit.symbolic.frenet.heading_from_frame`); it saves
+    evaluating them again.
+    """
+    cos_psi, sin_psi = heading if heading is not None else (ops.cos(psi), ops.sin(psi))
+    return (v * cos_psi, v * sin_psi, r)
 
 
 def dynamics(F: Any, N: Any) -> tuple[Any, Any]:

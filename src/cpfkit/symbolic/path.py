@@ -25,7 +25,7 @@ from cpfkit._validate import finite_real, positive_finite
 from cpfkit.errors import ScenarioError
 from cpfkit.symbolic.backend import Ops
 
-__all__ = ["Circle", "Line", "Path", "arc_position"]
+__all__ = ["Circle", "Line", "Path", "arc_position", "arc_tangent_angle"]
 
 
 class _ConstantCurvature:
@@ -49,7 +49,7 @@ class _ConstantCurvature:
     def tangent_angle(self, s: Any, ops: Ops) -> Any:
         """Tangent angle ``psi_T(s) = h0 + kappa s`` [rad] (not wrapped)."""
         _, _, h0, kappa = self.arc()
-        return h0 + kappa * s
+        return arc_tangent_angle(s, h0, kappa)
 
     def curvature(self, s: Any, ops: Ops) -> Any:
         """Curvature ``c_c(s) = d psi_T / ds`` [1/m]."""
@@ -65,6 +65,11 @@ def arc_position(s: Any, x0: Any, y0: Any, h0: Any, kappa: Any, ops: Ops) -> tup
     half = kappa * s / 2
     chord = s * ops.sinc(half)
     return (x0 + chord * ops.cos(h0 + half), y0 + chord * ops.sin(h0 + half))
+
+
+def arc_tangent_angle(s: Any, h0: Any, kappa: Any) -> Any:
+    """Tangent angle ``psi_T(s) = h0 + kappa s`` [rad] of the same path (not wrapped)."""
+    return h0 + kappa * s
 
 
 @dataclass(frozen=True)

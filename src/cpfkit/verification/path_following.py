@@ -7,6 +7,7 @@ P1     Sec. II       lines and circles are arc-length paths with psi_T' = c_c
 K1     (1)           eq. (1) follows from the unicycle and the moving frame
 V1     (5), (6)      with r = phi and s_dot from (4), V_dot = (6) <= 0
 V2     (3), (6)      with N from (3), dV2/dt = (6) - k4 (r - phi)**2
+A1     Prop. 1       closed-form slopes sigma', sigma'' of the approach angle
 D1     Prop. 1       Delta (psi_e - sigma) = sin psi_e - sin sigma, Delta -> cos
 S1     (4)           s_dot -> v as x_e, psi_e -> 0
 N1     (3), (4)      CasADi and sympy forms of phi, N, s_dot agree
@@ -25,7 +26,7 @@ import sympy as sp
 
 from cpfkit.symbolic.backend import CASADI, SYMPY
 from cpfkit.symbolic.control_law import PathFollowingLaw
-from cpfkit.symbolic.frenet import frame_errors
+from cpfkit.symbolic.frenet import arc_frame_errors, frame_errors
 from cpfkit.symbolic.functions import (
     GAIN_NAMES,
     LAW_INPUTS,
@@ -60,7 +61,8 @@ def _show(expr: Any, limit: int = 80) -> str:
 
 @claim("P1", "Sec. II", "exact",
        "lines and circles p(s) = p0 + s sinc(kappa s/2) (cos, sin)(h0 + kappa s/2) have unit "
-       "tangent (cos psi_T, sin psi_T) and psi_T' = c_c = kappa")
+       "tangent (cos psi_T, sin psi_T) and psi_T' = c_c = kappa; the controller's chord form "
+       "of (x_e, y_e) is the frame rotation of (x, y) - p(s)")
 def _check_path_geometry(ctx: VerifyContext) -> Outcome:
     s, x0, y0, h0 = sp.symbols("s x0 y0 h0", real=True)
     kappa = sp.Symbol("kappa", nonzero=True, real=True)
@@ -75,8 +77,18 @@ def _check_path_geometry(ctx: VerifyContext) -> Outcome:
     limit = sp.limit(arc_position(s, x0, y0, h0, kappa, SYMPY)[0], kappa, 0)
     if sp.simplify(limit - (x0 + s * sp.cos(h0))) != 0:
         return Outcome(False, f"kappa -> 0 does not give the line: x(s) -> {limit}")
+    x, y = sp.symbols("x y", real=True)
+    direct = frame_errors(x, y, *arc_position(s, x0, y0, h0, kappa, SYMPY), h0 + kappa * s,
+                          SYMPY)
+    chord_form = arc_frame_errors(x, y, s, x0, y0, h0, kappa, SYMPY)
+    for name, a, b in zip(("x_e", "y_e"), chord_form, direct, strict=True):
+        res = residual(sp.expand_trig(a - b))
+        if res != 0:
+            return Outcome(False, f"{name} of the chord form differs from the rotated "
+                                  f"p - p(s) by {_show(res)}")
     return Outcome(True, "p'(s) = (cos psi_T, sin psi_T) for kappa != 0 and kappa = 0; "
-                         "kappa -> 0 limit is the line")
+                         "kappa -> 0 limit is the line; the chord form of (x_e, y_e) equals "
+                         "the rotation of (x, y) - p(s) by -psi_T")
 
 
 @claim("K1", "(1)", "exact",
@@ -181,6 +193,10 @@ def _backstepping_residual(law: PathFollowingLaw) -> Any:
         def sigma(self, y_e: Any, v: Any, gains: Any, ops: Any) -> Any:
             return sp.Function("sigma")(y_e)
 
+        def sigma_slopes(self, y_e: Any, v: Any, gains: Any, ops: Any) -> tuple[Any, Any]:
+            sigma = self.sigma(y_e, v, gains, ops)
+            return sp.diff(sigma, y_e), sp.diff(sigma, y_e, 2)
+
     opaque = _OpaqueSigma()
     opaque.__dict__.update(law.__dict__)
     gains = symbolic_gains()
@@ -210,6 +226,90 @@ def _check_backstepping(ctx: VerifyContext) -> Outcome:
     return Outcome(ok, "exact: dV2/dt = V_dot|r=phi - k4 (r-phi)^2 for any smooth sigma(y_e), "
                        f"and V_dot|r=phi = (6) (V1); sampled {ctx.samples} with CasADi AD: "
                        f"max rel gap {gap.max():.1e} (tol {_SAMPLED_TOL:.0e})")
+
+
+_SLOPE_TOL = 1e-13
+_SLOPE_DIGITS = 50
+
+
+@lru_cache(maxsize=1)
+def _sigma_reference_callables() -> dict[int, Any]:
+    """sigma of Prop. 1 in its printed asin form and two sympy derivatives, per side of 0."""
+    t, v_sign, k2, eps0 = sp.symbols("t v_sign k2 eps0", real=True)
+    out = {}
+    for side in (1, -1):
+        sigma = -v_sign * sp.asin(k2 * t / (side * t + eps0))
+        out[side] = sp.lambdify([t, v_sign, k2, eps0],
+                                [sigma, sp.diff(sigma, t), sp.diff(sigma, t, 2)], "mpmath")
+    return out
+
+
+def _sigma_reference(y: float, v_sign: float, k2: float, eps0: float) -> list[mpmath.mpf]:
+    """sigma, sigma', sigma'' at a float y_e, from the asin form in enough digits.
+
+    The working precision grows with log10 |y_e|, since 1 - u**2 cancels to about
+    eps0 / |y_e| when k2 = 1. At y_e = 0 the second derivative is the mean of
+    the one-sided values, which is 0.
+    """
+    fns = _sigma_reference_callables()
+    sides = [1 if y > 0 else -1] if y != 0 else [1, -1]
+    digits = _SLOPE_DIGITS + max(0, int(np.log10(abs(y)))) if y != 0 else _SLOPE_DIGITS
+    with mpmath.workdps(digits):
+        values = [fns[b](mpmath.mpf(y), v_sign, mpmath.mpf(k2), mpmath.mpf(eps0))
+                  for b in sides]
+        return [sum(col) / len(values) for col in zip(*values, strict=True)]
+
+
+@claim("A1", "Prop. 1", "exact+sampled",
+       "the closed forms of d sigma/d y_e and d^2 sigma/d y_e^2 used by phi_dot are the "
+       "derivatives of sigma; sigma is C^1 at y_e = 0")
+def _check_sigma_slopes(ctx: VerifyContext) -> Outcome:
+    law, gains = ctx.law, symbolic_gains()
+    for v_sign in ("positive", "negative"):
+        for y_sign in ("positive", "negative"):
+            st = error_state(v_sign, y_sign)
+            sigma = law.sigma(st.y_e, st.v, gains, SYMPY)
+            first, second = law.sigma_slopes(st.y_e, st.v, gains, SYMPY)
+            # sigma'' is checked against the derivative of sigma' once sigma' is proven.
+            for name, got, want in (("sigma'", first, sp.diff(sigma, st.y_e)),
+                                    ("sigma''", second, sp.diff(first, st.y_e))):
+                res = residual(got - want)
+                if res != 0:
+                    return Outcome(False, f"{name} - d sigma = {_show(res)} "
+                                          f"(v {v_sign}, y_e {y_sign})")
+    st = error_state("positive", "real")
+    first, _ = law.sigma_slopes(st.y_e, st.v, gains, SYMPY)
+    sides = [sp.limit(first, st.y_e, 0, d) for d in ("+", "-")]
+    if any(sp.simplify(lim + gains.k2 / gains.eps0) != 0 for lim in sides):
+        return Outcome(False, f"sigma' at y_e -> 0+/0- is {sides}, expected -k2/eps0 twice")
+
+    y_s, v_s = ca.SX.sym("y_e"), ca.SX.sym("v")
+    g = ctx.gains
+    fn = ca.Function("sigma", [y_s, v_s],
+                     [law.sigma(y_s, v_s, g, CASADI), *law.sigma_slopes(y_s, v_s, g, CASADI)],
+                     ["y_e", "v"], ["sigma", "first", "second"])
+    rng = np.random.default_rng(ctx.seed + 2)
+    n = ctx.samples // 10
+    y = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-12, 300, n)
+    y[:10] = 0.0
+    v = rng.choice([-1.0, 1.0], n)
+    got = evaluate(fn, y_e=y, v=v)
+    worst, worst_at = 0.0, 0.0
+    for i in range(n):
+        ref = _sigma_reference(y[i], v[i], g.k2, g.eps0)
+        for key, r in zip(("sigma", "first", "second"), ref, strict=True):
+            value = got[key][i]
+            # below 1e-290 the float64 result may underflow to 0 or a subnormal
+            err = (float(abs(mpmath.mpf(float(value)) - r) / max(abs(r), mpmath.mpf(1e-290)))
+                   if np.isfinite(value) else np.inf)
+            if err > worst:
+                worst, worst_at = err, y[i]
+    ok = worst <= _SLOPE_TOL
+    return Outcome(ok, "exact: sigma', sigma'' = d sigma/d y_e, d^2 sigma/d y_e^2 for v >< 0, "
+                       "y_e >< 0, and sigma'(0+) = sigma'(0-) = -sign(v) k2/eps0; sampled "
+                       f"{n} at |y_e| in {{0}} u [1e-12, 1e300]: max rel error vs "
+                       f"sympy derivatives of the asin form in mpmath {worst:.1e} (tol "
+                       f"{_SLOPE_TOL:.0e})" + ("" if ok else f" at y_e = {worst_at:.3e}"))
 
 
 def _delta_reference(psi: float, sig: float) -> tuple[mpmath.mpf, mpmath.mpf, mpmath.mpf]:

@@ -150,18 +150,63 @@ static void cpf_axpy(cpf_state *out, const cpf_state *y, cpf_real c, const cpf_s
   out->v = y->v + c * k->v; out->r = y->r + c * k->r; out->s = y->s + c * k->s;
 }
 
-int cpf_fleet_step(const cpf_fleet *fleet, cpf_real h, cpf_state *states, cpf_work *work) {
+/*
+ * Argument arrays of the generated rhs and xi, set up once per fleet step:
+ * the gains and the leader are packed once, the state and the path of each
+ * robot are packed into st and pa before each call.
+ */
+typedef struct {
+  const casadi_real *arg[CPF_SZ_ARG];
+  casadi_real *res[CPF_SZ_RES], *res_xi[CPF_SZ_RES];
+  casadi_int iw[CPF_SZ_IW];
+  casadi_real w[CPF_SZ_W];
+  casadi_real st[6], pa[5], ga[7], le[2], lxi, rate[6], xi;
+} cpf_frame;
+
+static void cpf_frame_init(cpf_frame *f, const cpf_fleet *fleet) {
+  int k;
+  for (k = 0; k < CPF_SZ_ARG; ++k) f->arg[k] = NULL;
+  for (k = 0; k < CPF_SZ_RES; ++k) f->res[k] = f->res_xi[k] = NULL;
+  f->ga[0] = fleet->gains.k1; f->ga[1] = fleet->gains.k2; f->ga[2] = fleet->gains.k3;
+  f->ga[3] = fleet->gains.k4; f->ga[4] = fleet->gains.eps0; f->ga[5] = fleet->gains.a;
+  f->ga[6] = fleet->gains.b;
+  f->le[0] = fleet->leader.v_L; f->le[1] = fleet->leader.v_L_dot;
+  f->arg[0] = f->st; f->arg[1] = f->pa; f->arg[2] = f->ga; f->arg[3] = f->le;
+  f->arg[4] = &f->lxi;
+  f->res[0] = f->rate; f->res_xi[0] = &f->xi;
+}
+
+/* xi of robot i at the stage state held in work[i]. */
+static cpf_real cpf_frame_xi(cpf_frame *f, const cpf_fleet *fleet, int i, const cpf_work *work) {
+  cpf_pack_state(&work[i].stage, f->st);
+  cpf_pack_path(&fleet->paths[i], f->pa);
+  cpf_gen_xi(f->arg, f->res_xi, f->iw, f->w, 0);
+  return f->xi;
+}
+
+/* Closed-loop rate of robot i at its stage state; the xi of every robot are in work. */
+static int cpf_frame_rate(cpf_frame *f, const cpf_fleet *fleet, int i, const cpf_work *work,
+                          cpf_state *rate) {
+  int rc;
+  cpf_pack_state(&work[i].stage, f->st);
+  cpf_pack_path(&fleet->paths[i], f->pa);
+  f->lxi = cpf_fleet_lxi(fleet, i, work);
+  rc = cpf_gen_rhs(f->arg, f->res, f->iw, f->w, 0) == 0 ? CPF_OK : CPF_EARG;
+  cpf_unpack_state(f->rate, rate);
+  return rc;
+}
+
+static int cpf_frame_step(cpf_frame *frame, const cpf_fleet *fleet, cpf_real h,
+                          cpf_state *states, cpf_work *work) {
   /* Butcher tableau of classical RK4: stage offsets and weights of k1..k4. */
   const cpf_real half = h / 2;
   int i, stage, rc = CPF_OK;
   cpf_state rate;
   for (i = 0; i < fleet->n; ++i) work[i].stage = states[i];
   for (stage = 0; stage < 4; ++stage) {
-    for (i = 0; i < fleet->n; ++i) work[i].xi = cpf_xi(&work[i].stage, &fleet->paths[i]);
+    for (i = 0; i < fleet->n; ++i) work[i].xi = cpf_frame_xi(frame, fleet, i, work);
     for (i = 0; i < fleet->n; ++i) {
-      const cpf_real lxi = cpf_fleet_lxi(fleet, i, work);
-      rc |= cpf_rhs(&work[i].stage, &fleet->paths[i], &fleet->gains, &fleet->leader, lxi,
-                    &rate);
+      rc |= cpf_frame_rate(frame, fleet, i, work, &rate);
       if (stage == 0) {
         work[i].acc = rate;
       } else {
@@ -174,13 +219,21 @@ int cpf_fleet_step(const cpf_fleet *fleet, cpf_real h, cpf_state *states, cpf_wo
   return rc;
 }
 
+int cpf_fleet_step(const cpf_fleet *fleet, cpf_real h, cpf_state *states, cpf_work *work) {
+  cpf_frame frame;
+  cpf_frame_init(&frame, fleet);
+  return cpf_frame_step(&frame, fleet, h, states, work);
+}
+
 int cpf_fleet_run(const cpf_fleet *fleet, cpf_real h, long steps, cpf_state *states,
                   cpf_work *work, cpf_state *trajectory) {
   long k;
   int i, rc = CPF_OK;
+  cpf_frame frame;
   if (cpf_fleet_check(fleet) != CPF_OK || steps < 0 || !states || !work) return CPF_EARG;
+  cpf_frame_init(&frame, fleet);
   for (k = 0; k < steps; ++k) {
-    rc |= cpf_fleet_step(fleet, h, states, work);
+    rc |= cpf_frame_step(&frame, fleet, h, states, work);
     if (trajectory) {
       for (i = 0; i < fleet->n; ++i) trajectory[k * fleet->n + i] = states[i];
     }
