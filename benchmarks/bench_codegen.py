@@ -115,7 +115,6 @@ def bench_paper(work: Path, repeat: int) -> dict[str, float]:
         return states
 
     c_run()
-    c_time = median_time(c_run, repeat)
     sim_time = median_time(lambda: simulate(scenario, backend="c", cache=work / "cache"),
                             max(1, repeat // 2))
     rate = casadi_fleet_rate(fleet)
@@ -135,12 +134,15 @@ def bench_paper(work: Path, repeat: int) -> dict[str, float]:
         scipy_err = float(np.max(np.abs(sol.y[:, -1] - ref)))
         if scipy_err <= c_err:
             break
-    times = []
+    # C runs interleaved with the scipy runs, so that a slow spell of the machine hits both.
+    times, c_times = [], []
     for _ in range(max(1, repeat // 2)):
+        c_times.append(median_time(c_run, repeat))
         t0 = time.perf_counter()
         scipy_run(rtol, rtol * 1e-2)
         times.append(time.perf_counter() - t0)
-    scipy_time = statistics.median(times)
+        c_times.append(median_time(c_run, repeat))
+    scipy_time, c_time = statistics.median(times), statistics.median(c_times)
     return {"c_run_s": c_time, "c_simulate_s": sim_time, "scipy_rk45_s": scipy_time,
             "scipy_rtol": rtol, "scipy_nfev": int(sol.nfev),
             "scipy_over_c_run": scipy_time / c_time,
