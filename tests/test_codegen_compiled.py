@@ -28,8 +28,8 @@ from cpfkit.symbolic.functions import controller_function, evaluate
 #: 99 % quantile 1.1e-5 on the inputs below).
 FLOAT_BOUND = 1e-3
 #: Bound on the 99th percentile of ``rel`` of the float RK4 step (measured 7.8e-5; its
-#: max, 1.1, is at eps0 = 0.09, k3 = 5 with h = 0.2, where one step amplifies rounding;
-#: the next worst is 1.8e-2).
+#: max, 1.1, is at eps0 = 0.09, k3 = 5 with h = 0.2, a step that blows up: y_e goes from
+#: -10 to 8 between stages and r to 2.5e5, so any rounding is amplified; next worst 1.8e-2).
 FLOAT_RK4_Q99 = 1e-3
 DOUBLE_BOUND = 1e-12
 
