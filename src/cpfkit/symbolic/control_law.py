@@ -117,8 +117,8 @@ class PathFollowingLaw:
         a = ops.abs(y_e)
         q = a + gains.eps0
         w = self._cos_sigma_scaled(y_e, gains, ops)
-        # Products of reciprocals: no intermediate overflows (q w would, for huge |y_e|),
-        # and the three divisions 1/q, 1/w and (1/q)/w are all.
+        # Products of reciprocals: no intermediate overflows (q w would, for huge |y_e|).
+        # The only divisions are 1/q, 1/w and (1/q)/w, into which CasADi folds 1/q * 1/w.
         inv_q, inv_w = 1 / q, 1 / w
         first = -ops.sign(v) * gains.k2 * gains.eps0 * (inv_q * inv_w)
         second = -first * ops.sign(y_e) * (inv_q + (q - gains.k2 ** 2 * a) * (inv_w * inv_w))
