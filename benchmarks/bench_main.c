@@ -81,7 +81,8 @@ static double time_calls(void (*fn)(int, double *), int n, long reps) {
 }
 
 #define ROUNDS 101
-static double gen_ns[ROUNDS], hand_ns[ROUNDS];
+/* per-block figures: generated / hand ns (call), robot-steps/s (fleet) */
+static double blocks_a[ROUNDS], blocks_b[ROUNDS];
 
 static int compare(const void *a, const void *b) {
   const double x = *(const double *)a, y = *(const double *)b;
@@ -123,14 +124,14 @@ int main(int argc, char **argv) {
     time_calls(hand, n, 20);
     for (k = 0; k < ROUNDS; ++k) {
       if (k % 2) {
-        gen_ns[k] = time_calls(generated, n, 4);
-        hand_ns[k] = time_calls(hand, n, 4);
+        blocks_a[k] = time_calls(generated, n, 4);
+        blocks_b[k] = time_calls(hand, n, 4);
       } else {
-        hand_ns[k] = time_calls(hand, n, 4);
-        gen_ns[k] = time_calls(generated, n, 4);
+        blocks_b[k] = time_calls(hand, n, 4);
+        blocks_a[k] = time_calls(generated, n, 4);
       }
     }
-    printf("%.3f %.3f\n", median(gen_ns, ROUNDS), median(hand_ns, ROUNDS));
+    printf("%.3f %.3f\n", median(blocks_a, ROUNDS), median(blocks_b, ROUNDS));
     return 0;
   }
   if (argc == 4 && argv[1][0] == 'f') {
@@ -156,9 +157,9 @@ int main(int argc, char **argv) {
       t0 = now();
       if (cpf_fleet_run(&fleet, 0.01, block, fleet_states, fleet_work, NULL) != CPF_OK) return 1;
       t = now() - t0;
-      gen_ns[k] = (double)n * (double)block / t;
+      blocks_a[k] = (double)n * (double)block / t;
     }
-    printf("%.6e %.17g\n", median(gen_ns, ROUNDS), fleet_states[0].x);
+    printf("%.6e %.17g\n", median(blocks_a, ROUNDS), fleet_states[0].x);
     return 0;
   }
   fputs("usage: bench_main check|call FILE | fleet N STEPS\n", stderr);

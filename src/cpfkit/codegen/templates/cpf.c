@@ -37,6 +37,15 @@ static void cpf_pack_path(const cpf_path *p, casadi_real *out) {
   out[0] = p->x0; out[1] = p->y0; out[2] = p->h0; out[3] = p->kappa; out[4] = p->R;
 }
 
+static void cpf_pack_gains(const cpf_gains *g, casadi_real *out) {
+  out[0] = g->k1; out[1] = g->k2; out[2] = g->k3; out[3] = g->k4; out[4] = g->eps0;
+  out[5] = g->a; out[6] = g->b;
+}
+
+static void cpf_pack_leader(const cpf_leader *l, casadi_real *out) {
+  out[0] = l->v_L; out[1] = l->v_L_dot;
+}
+
 /* Evaluate generated function fn at (state, path, gains, leader, lxi[, h]). */
 static int cpf_call(cpf_gen_fn fn, const cpf_state *state, const cpf_path *path,
                     const cpf_gains *gains, const cpf_leader *leader, cpf_real lxi,
@@ -49,9 +58,8 @@ static int cpf_call(cpf_gen_fn fn, const cpf_state *state, const cpf_path *path,
   int k;
   cpf_pack_state(state, st);
   cpf_pack_path(path, pa);
-  ga[0] = gains->k1; ga[1] = gains->k2; ga[2] = gains->k3; ga[3] = gains->k4;
-  ga[4] = gains->eps0; ga[5] = gains->a; ga[6] = gains->b;
-  le[0] = leader->v_L; le[1] = leader->v_L_dot;
+  cpf_pack_gains(gains, ga);
+  cpf_pack_leader(leader, le);
   for (k = 0; k < CPF_SZ_ARG; ++k) arg[k] = NULL;
   for (k = 0; k < CPF_SZ_RES; ++k) res[k] = NULL;
   arg[0] = st; arg[1] = pa; arg[2] = ga; arg[3] = le; arg[4] = &lxi; arg[5] = h;
@@ -151,9 +159,9 @@ static void cpf_axpy(cpf_state *out, const cpf_state *y, cpf_real c, const cpf_s
 }
 
 /*
- * Argument arrays of the generated rhs and xi, set up once per fleet step:
- * the gains and the leader are packed once, the state and the path of each
- * robot are packed into st and pa before each call.
+ * Argument arrays of the generated rhs and xi, set up once per cpf_fleet_run
+ * (or cpf_fleet_step): the gains and the leader are packed once, the state
+ * and the path of each robot are packed into st and pa before each call.
  */
 typedef struct {
   const casadi_real *arg[CPF_SZ_ARG];
@@ -167,10 +175,8 @@ static void cpf_frame_init(cpf_frame *f, const cpf_fleet *fleet) {
   int k;
   for (k = 0; k < CPF_SZ_ARG; ++k) f->arg[k] = NULL;
   for (k = 0; k < CPF_SZ_RES; ++k) f->res[k] = f->res_xi[k] = NULL;
-  f->ga[0] = fleet->gains.k1; f->ga[1] = fleet->gains.k2; f->ga[2] = fleet->gains.k3;
-  f->ga[3] = fleet->gains.k4; f->ga[4] = fleet->gains.eps0; f->ga[5] = fleet->gains.a;
-  f->ga[6] = fleet->gains.b;
-  f->le[0] = fleet->leader.v_L; f->le[1] = fleet->leader.v_L_dot;
+  cpf_pack_gains(&fleet->gains, f->ga);
+  cpf_pack_leader(&fleet->leader, f->le);
   f->arg[0] = f->st; f->arg[1] = f->pa; f->arg[2] = f->ga; f->arg[3] = f->le;
   f->arg[4] = &f->lxi;
   f->res[0] = f->rate; f->res_xi[0] = &f->xi;
