@@ -129,7 +129,7 @@ def test_failed_simulation_leaves_no_partial_files(tmp_path, monkeypatch, capsys
     def broken(*args, **kwargs):
         raise CodegenError("disk full while writing")
 
-    monkeypatch.setattr("cpfkit.cli.simulate.write_summary_json", broken)
+    monkeypatch.setattr("cpfkit.reports.trajectory.write_summary_json", broken)
     out = tmp_path / "run"
     assert main(["simulate", "--duration", "1", "--out", str(out)]) == 2
     assert "disk full" in capsys.readouterr().err

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cpfkit.codegen.package import generate_package, write_package
-from cpfkit.reports.trajectory import trajectory_columns, trajectory_table
+from cpfkit.reports.trajectory import trajectory_columns
 from cpfkit.simulation.scenario import default_scenario, parse_scenario
 from cpfkit.simulation.simulate import simulate
 
@@ -82,7 +82,7 @@ def test_example_main_equals_the_c_backend(package_dir, tmp_path):
     _, data = _read_csv(d / "out.csv")
     result = simulate(default_scenario().with_time(duration=50.0), backend="c",
                       cache=tmp_path / "cache")
-    np.testing.assert_array_equal(data, trajectory_table(result))
+    np.testing.assert_array_equal(data, result.table()[1])
 
 
 def _build_and_run(d: Path, flags: list[str], out: str = "out.csv"

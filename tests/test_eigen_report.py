@@ -190,7 +190,8 @@ def test_unknown_format_is_rejected(paper_report):
 
 
 @pytest.mark.parametrize(("edges", "a", "b", "verdict"), [
-    ("1:2,1:3", 2, 1, "no globally reachable vertex (2 sink components)"),
+    ("1:2,1:3", 2, 1, "no globally reachable vertex; the 2 sink components {2}, {3} hear no "
+                      "one outside themselves"),
     ("1:2,2:3,3:1", 1, 3, "(17) fails, a^2/b = 0.333333 <= 0.5; use b < 2 or a > 1.22474"),
 ])
 def test_failing_verdicts(edges, a, b, verdict):

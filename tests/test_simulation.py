@@ -232,9 +232,9 @@ def test_compiler_failure_names_the_command(monkeypatch, tmp_path):
 
 
 def test_trajectory_csv_reads_back_bit_exactly(paper_runs, tmp_path):
-    from cpfkit.reports.trajectory import trajectory_table, write_trajectory_csv
+    from cpfkit.reports.trajectory import write_trajectory_csv
 
     c, _ = paper_runs
     path = write_trajectory_csv(c, tmp_path / "trajectory.csv")
     data = np.loadtxt(path, delimiter=",", skiprows=1)
-    np.testing.assert_array_equal(data, trajectory_table(c))
+    np.testing.assert_array_equal(data, c.table()[1])

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 
-from cpfkit.codegen.package import PRECISIONS, generate_package, write_package
-from cpfkit.reports.output import atomic_directory
-from cpfkit.simulation.scenario import load_scenario
+__all__ = ["PRECISIONS", "register", "run"]
 
-__all__ = ["register", "run"]
+#: ``--precision`` choices (those of :data:`cpfkit.codegen.package.PRECISIONS`; the library
+#: is imported only when the command runs, so that ``cpfkit --help`` stays fast).
+PRECISIONS = ("double", "float")
 
 DESCRIPTION = """\
 Generate C99 code of the controller (Proposition 1 with the coordination law,
@@ -47,6 +47,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit codegen`` and return its exit code."""
+    from cpfkit.codegen.package import generate_package, write_package
+    from cpfkit.reports.output import atomic_directory
+    from cpfkit.simulation.scenario import load_scenario
+
     scenario = load_scenario(args.scenario)
     with atomic_directory(args.out, force=args.force) as tmp:
         package = generate_package(scenario.fleet_data(), args.precision)

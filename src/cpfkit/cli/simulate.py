@@ -6,12 +6,11 @@ import argparse
 import json
 import sys
 
-from cpfkit.reports.output import atomic_directory
-from cpfkit.reports.trajectory import format_summary, write_summary_json, write_trajectory_csv
-from cpfkit.simulation.scenario import load_scenario
-from cpfkit.simulation.simulate import BACKENDS, simulate
+__all__ = ["BACKENDS", "register", "run"]
 
-__all__ = ["register", "run"]
+#: ``--backend`` choices (those of :data:`cpfkit.simulation.simulate.BACKENDS`; the library
+#: is imported only when the command runs).
+BACKENDS = ("c", "casadi")
 
 DESCRIPTION = """\
 Simulate a scenario (default: the built-in Section IV scenario) with
@@ -59,6 +58,15 @@ def _progress(done: int, total: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit simulate`` and return its exit code."""
+    from cpfkit.reports.output import atomic_directory
+    from cpfkit.reports.trajectory import (
+        format_summary,
+        write_summary_json,
+        write_trajectory_csv,
+    )
+    from cpfkit.simulation.scenario import load_scenario
+    from cpfkit.simulation.simulate import simulate
+
     scenario = load_scenario(args.scenario).with_time(args.dt, args.duration)
     long_run = scenario.steps * scenario.n >= 50_000
     with atomic_directory(args.out, force=args.force) as tmp:

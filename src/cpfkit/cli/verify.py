@@ -6,7 +6,7 @@ import argparse
 
 from cpfkit.reports.verification import format_claims
 from cpfkit.symbolic.gains import Gains
-from cpfkit.verification.registry import VerifyContext, run_claims
+from cpfkit.verification.registry import VerifyContext, default_jobs, run_claims
 
 __all__ = ["register", "run"]
 
@@ -34,6 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="random states per sampled check (default: 10000, minimum 10000)")
     p.add_argument("--seed", type=int, default=VerifyContext.seed,
                    help="random seed of sampled checks")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="worker processes that check claims side by side (default: one per "
+                        "CPU; 1 checks them in this process); the results do not depend on it")
     p.set_defaults(run=run)
 
 
@@ -44,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
     gains = Gains(k1=args.k1, k2=args.k2, k3=args.k3, k4=args.k4, eps0=args.eps0)
     if args.samples < 10_000:
         raise ClaimError(f"--samples must be >= 10000, got {args.samples}")
+    jobs = default_jobs() if args.jobs is None else args.jobs
     results = run_claims(args.claims, VerifyContext(gains=gains, samples=args.samples,
-                                                    seed=args.seed))
+                                                    seed=args.seed), jobs=jobs)
     print(format_claims(results, args.format))
     return 0 if all(r.passed for r in results) else 1

@@ -25,7 +25,7 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
-from typing import Literal
+from typing import Any, Literal
 
 import casadi as ca
 
@@ -245,15 +245,16 @@ def library_sources(precision: Precision = "double") -> CPackage:
     return _package(precision, None)
 
 
-def generate_package(fleet: FleetData, precision: Precision = "double") -> CPackage:
+def generate_package(fleet: FleetData | Any, precision: Precision = "double") -> CPackage:
     """The complete C package of a scenario.
 
     Parameters
     ----------
-    fleet : FleetData
-        The scenario that ``main.c`` simulates (``cpf_scenario.c``). The
-        controller itself does not depend on it: paths, gains and the graph
-        are run-time data of the API.
+    fleet : FleetData or Scenario
+        The scenario that ``main.c`` simulates (``cpf_scenario.c``); a
+        :class:`~cpfkit.simulation.scenario.Scenario` gives its
+        ``fleet_data()``. The controller itself does not depend on it: paths,
+        gains and the graph are run-time data of the API.
     precision : {"double", "float"}
         Arithmetic of the generated code.
 
@@ -266,8 +267,14 @@ def generate_package(fleet: FleetData, precision: Precision = "double") -> CPack
     Raises
     ------
     CodegenError
-        If ``precision`` is unknown.
+        If ``precision`` is unknown, or ``fleet`` is neither a FleetData nor a
+        scenario.
     """
+    if not isinstance(fleet, FleetData):
+        to_fleet = getattr(fleet, "fleet_data", None)
+        if not callable(to_fleet):
+            raise CodegenError(f"fleet must be a FleetData or a Scenario, got {fleet!r}")
+        fleet = to_fleet()
     return _package(precision, fleet)
 
 

@@ -42,6 +42,7 @@ from cpfkit.coordination.link_failure import LinkFailureReport
 from cpfkit.coordination.link_failure import link_failures as link_failure_report
 from cpfkit.coordination.reachability import LinLemma, lin_lemma_check
 from cpfkit.coordination.spectrum import laplacian_spectrum
+from cpfkit.errors import GainsError
 
 __all__ = ["DENSE_CHECK_MAX_VEHICLES", "DenseCheck", "EigenReport", "eigen_report",
            "matched_deviation"]
@@ -101,7 +102,7 @@ class DenseCheck:
     lin_lemma: LinLemma
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class EigenReport:
     """Everything ``cpfkit eigen`` reports (arrays are read-only).
 
@@ -115,6 +116,10 @@ class EigenReport:
         Sorted; the structural zeros (one per sink component) are exact.
     structural_zero : numpy.ndarray of bool, shape (n,)
     sink_components : int
+    sink_sets : tuple of tuple of int
+        The 1-based vertices of each sink component of the SCC condensation,
+        sorted: groups that hear nobody outside themselves. With more than
+        one, the groups cannot agree on xi (no globally reachable vertex).
     globally_reachable : tuple of int
         1-based, empty when there is none.
     condition17 : Condition17
@@ -141,6 +146,7 @@ class EigenReport:
     laplacian_eigenvalues: np.ndarray
     structural_zero: np.ndarray
     sink_components: int
+    sink_sets: tuple[tuple[int, ...], ...]
     globally_reachable: tuple[int, ...]
     condition17: Condition17
     closed_loop_eigenvalues: np.ndarray
@@ -184,16 +190,37 @@ class EigenReport:
         exact = self.exact_verdict
         return self.condition17.holds if exact is None else exact
 
+    def plot(self, figure: Any = None) -> Any:
+        """Draw the eigenvalues and the abscissa against b (see ``plot_eigen_report``).
 
-def eigen_report(graph: Digraph, a: Any, b: Any, radii: Sequence[Any] | None = None,
+        Returns
+        -------
+        cpfkit.reports.eigen_plot.EigenPlot
+            The figure and its artists.
+        """
+        from cpfkit.reports.eigen_plot import plot_eigen_report
+
+        return plot_eigen_report(self, figure=figure)
+
+    def __repr__(self) -> str:
+        c = self.condition17
+        verdict = "coordinated" if self.coordinated else "NOT coordinated"
+        reachable = list(self.globally_reachable) or "none"
+        return (f"<EigenReport n={self.n}: {verdict}; globally reachable {reachable}; (17) "
+                f"a^2/b = {c.lhs:.6g} {'>' if c.holds else '<='} {c.rhs:.6g}; b_max "
+                f"{c.b_max:.6g}; spectral abscissa {self.spectral_abscissa:.6g}>")
+
+
+def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | None = None,
                  exact: bool = False, link_failures: bool = False) -> EigenReport:
     """Analyse coordination over ``graph`` with gains ``a``, ``b`` (Proposition 2).
 
     Parameters
     ----------
     graph : Digraph
-    a, b : float or Fraction
-        The gains of (16)-(18), > 0 (a :class:`CoordinationGains` is built).
+    a, b : float or Fraction, or a CoordinationGains and None
+        The gains of (16)-(18), > 0: two numbers, or ``a`` a
+        :class:`CoordinationGains` (whose exact values are used) and no ``b``.
     radii : sequence of numbers, optional
         ``R_i`` (default 1).
     exact : bool, optional
@@ -212,8 +239,18 @@ def eigen_report(graph: Digraph, a: Any, b: Any, radii: Sequence[Any] | None = N
     ((1, 2, 3), 0.5, 8.0)
     >>> r.hurwitz, round(r.spectral_abscissa, 12), r.coordinated
     (True, -0.5, True)
+    >>> eigen_report(Digraph.from_edges([[1, 2], [2, 1]]), CoordinationGains(2, 1)).sink_sets
+    ((1, 2),)
     """
-    gains = CoordinationGains(a, b)
+    if isinstance(a, CoordinationGains):
+        if b is not None:
+            raise GainsError(f"eigen_report takes a CoordinationGains or a and b, got b = {b!r} "
+                             "as well")
+        gains = a
+    else:
+        if b is None:
+            raise GainsError("eigen_report needs the gain b (or a CoordinationGains)")
+        gains = CoordinationGains(a, b)
     R = path_radii(radii, graph.n)
     spectrum = laplacian_spectrum(graph)
     comps = spectrum.components
@@ -242,6 +279,7 @@ def eigen_report(graph: Digraph, a: Any, b: Any, radii: Sequence[Any] | None = N
         laplacian_eigenvalues=_readonly(spectrum.eigenvalues),
         structural_zero=_readonly(spectrum.structural_zero),
         sink_components=comps.sink_count,
+        sink_sets=tuple(sorted(comps.members(int(k)) for k in np.flatnonzero(comps.sink))),
         globally_reachable=reachable,
         condition17=cond,
         closed_loop_eigenvalues=_readonly(closed),

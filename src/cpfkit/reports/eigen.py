@@ -24,7 +24,14 @@ from cpfkit.coordination.condition17 import im2_over_re
 from cpfkit.coordination.report import DENSE_CHECK_MAX_VEHICLES, EigenReport
 from cpfkit.errors import CpfkitError
 
-__all__ = ["DENSE_LAPLACIAN_MAX", "eigen_report_dict", "format_eigen_report"]
+__all__ = ["DENSE_LAPLACIAN_MAX", "EIGENVALUE_HEADER", "LINK_FAILURE_HEADER", "eigen_report_dict",
+           "eigen_verdict", "eigenvalue_rows", "exact_rows", "format_eigen_report",
+           "link_failure_rows", "sink_sets_text", "summary_rows"]
+
+#: Columns of :func:`eigenvalue_rows`.
+EIGENVALUE_HEADER = ("k", "mu", "Im^2/Re", "lambda_1", "lambda_2")
+#: Columns of :func:`link_failure_rows`.
+LINK_FAILURE_HEADER = ("edge", "reachable", "max Im^2/Re", "b_max", "(17)", "coordinated")
 
 #: Up to this n, JSON gives L as a dense list of rows; beyond, as 1-based COO triplets.
 DENSE_LAPLACIAN_MAX = 500
@@ -112,7 +119,8 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
     ``laplacian_eigenvalues`` and ``closed_loop_eigenvalues`` (``[re, im]``
     pairs), ``globally_reachable`` (1-based), ``condition17`` (``lhs``, ``rhs``,
     ``holds``), ``b_max``, ``a_min``, ``hurwitz``, ``spectral_abscissa``; then
-    ``gains``, ``radii``, ``coordinated``, ``sink_components``, ``tightness``
+    ``gains``, ``radii``, ``coordinated``, ``sink_components``, ``sink_sets``
+    (the 1-based vertices of each sink component), ``tightness``
     and ``dense_check`` (``null`` when not computed); ``exact_certificate`` and
     ``link_failures`` only when requested.
     """
@@ -132,6 +140,7 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
         "radii": [_num(float(r)) for r in report.radii],
         "coordinated": report.coordinated,
         "sink_components": report.sink_components,
+        "sink_sets": [list(members) for members in report.sink_sets],
         "tightness": None,
         "dense_check": None,
     }
@@ -181,14 +190,15 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- rows
-def _summary_rows(report: EigenReport) -> list[tuple[str, str]]:
+def summary_rows(report: EigenReport) -> list[tuple[str, str]]:
     c = report.condition17
     g = report.graph
     rows = [
         ("vehicles n / edges m", f"{g.n} / {g.m}"),
         ("gains a, b", f"{_fmt(report.gains.a)}, {_fmt(report.gains.b)}"),
         ("globally reachable vertices", _labels(report.globally_reachable)),
-        ("sink components of the SCC condensation", str(report.sink_components)),
+        ("sink components of the SCC condensation",
+         f"{report.sink_components}: {sink_sets_text(report)}"),
     ]
     if report.dense_check is not None:
         lin = report.dense_check.lin_lemma
@@ -224,7 +234,7 @@ def _summary_rows(report: EigenReport) -> list[tuple[str, str]]:
     return rows
 
 
-def _eigen_rows(report: EigenReport) -> tuple[list[tuple[str, ...]], int]:
+def eigenvalue_rows(report: EigenReport) -> tuple[list[tuple[str, ...]], int]:
     """Rows (k, mu, Im^2/Re, lambda_1, lambda_2) and how many were left out."""
     a = report.gains.a
     values = report.laplacian_eigenvalues
@@ -251,7 +261,7 @@ def _eigen_rows(report: EigenReport) -> tuple[list[tuple[str, ...]], int]:
     return [rows[k] for k in keep], len(rows) - len(keep)
 
 
-def _exact_rows(report: EigenReport) -> list[tuple[str, str]]:
+def exact_rows(report: EigenReport) -> list[tuple[str, str]]:
     e = report.exact
     if e is None:
         return []
@@ -287,7 +297,7 @@ def _exact_rows(report: EigenReport) -> list[tuple[str, str]]:
     return rows
 
 
-def _failure_rows(report: EigenReport) -> list[tuple[str, ...]]:
+def link_failure_rows(report: EigenReport) -> list[tuple[str, ...]]:
     lf = report.link_failures
     if lf is None:
         return []
@@ -295,12 +305,31 @@ def _failure_rows(report: EigenReport) -> list[tuple[str, ...]]:
              _yes(f.holds), "yes" if f.stable else "NO (critical)") for f in lf.failures]
 
 
-def _verdict(report: EigenReport) -> str:
+def sink_sets_text(report: EigenReport, limit: int = 8) -> str:
+    """The sink components as ``{1, 2}, {3, 4}`` (the first ``limit``, then a count).
+
+    Examples
+    --------
+    >>> from cpfkit.coordination import Digraph, eigen_report
+    >>> sink_sets_text(eigen_report(Digraph.from_edges([[1, 2], [2, 1], [3, 4], [4, 3]]), 2, 1))
+    '{1, 2}, {3, 4}'
+    """
+    def one(members: tuple[int, ...]) -> str:
+        shown = ", ".join(str(v) for v in members[:12])
+        return "{" + shown + (f", ... ({len(members)} vertices)" if len(members) > 12 else "") + "}"
+
+    sets = report.sink_sets
+    text = ", ".join(one(m) for m in sets[:limit])
+    return text + (f" and {len(sets) - limit} more" if len(sets) > limit else "")
+
+
+def eigen_verdict(report: EigenReport) -> str:
     c = report.condition17
     exact = report.exact_verdict
     if not report.globally_reachable:
-        return (f"NOT coordinated: no globally reachable vertex ({report.sink_components} sink "
-                "components), Proposition 2 does not apply (exit 1)")
+        return (f"NOT coordinated: no globally reachable vertex; the {report.sink_components} "
+                f"sink components {sink_sets_text(report)} hear no one outside themselves and "
+                "cannot agree on xi, so Proposition 2 does not apply (exit 1)")
     if report.coordinated:
         how = " (exact certificate)" if exact is not None else ""
         return f"coordinated: a globally reachable vertex exists and (17) holds{how} (exit 0)"
@@ -337,25 +366,24 @@ def _text(report: EigenReport) -> str:
     if g.n <= SHOW_ALL_MAX:
         lines += ["Laplacian L = D - A (D = out-degree):", *_matrix_lines(report)]
     lines.append("")
-    lines += _table(("quantity", "value"), _summary_rows(report))
-    rows, hidden = _eigen_rows(report)
+    lines += _table(("quantity", "value"), summary_rows(report))
+    rows, hidden = eigenvalue_rows(report)
     lines += ["", "eigenvalues: mu in sigma(L); lambda_1,2 roots of lambda^2 + a lambda + b mu "
                   "(eigenvalues of A_cl)"]
-    lines += _table(("k", "mu", "Im^2/Re", "lambda_1", "lambda_2"), rows)
+    lines += _table(EIGENVALUE_HEADER, rows)
     if hidden:
         lines.append(f"  ... {hidden} more rows (largest Im^2/Re shown; all in --format json)")
     if report.exact is not None:
         lines += ["", f"exact certificate: {report.exact.method}"]
-        lines += _table(("item", "value"), _exact_rows(report))
+        lines += _table(("item", "value"), exact_rows(report))
     if report.link_failures is not None:
         lines += ["", "link failures (one edge removed at a time):"]
         if report.link_failures.skipped:
             lines.append(f"  {report.link_failures.skipped}")
         else:
-            lines += _table(("edge", "reachable", "max Im^2/Re", "b_max", "(17)", "coordinated"),
-                            _failure_rows(report))
+            lines += _table(LINK_FAILURE_HEADER, link_failure_rows(report))
             lines.append(f"  critical links: {_edges(report.link_failures.critical)}")
-    lines += ["", "verdict: " + _verdict(report)]
+    lines += ["", "verdict: " + eigen_verdict(report)]
     return "\n".join(lines)
 
 
@@ -373,24 +401,22 @@ def _markdown(report: EigenReport) -> str:
     edges = g.edge_list()
     lines.append("Edges `i:j` (vehicle i receives from j): "
                  + (_edges(edges) if len(edges) <= 20 else f"{len(edges)} edges"))
-    lines += ["", *_md_table(("quantity", "value"), _summary_rows(report)), ""]
-    rows, hidden = _eigen_rows(report)
-    lines += ["### Eigenvalues", "", *_md_table(("k", "mu", "Im^2/Re", "lambda_1", "lambda_2"),
-                                                  rows)]
+    lines += ["", *_md_table(("quantity", "value"), summary_rows(report)), ""]
+    rows, hidden = eigenvalue_rows(report)
+    lines += ["### Eigenvalues", "", *_md_table(EIGENVALUE_HEADER, rows)]
     if hidden:
         lines += ["", f"{hidden} more rows in `--format json`."]
     if report.exact is not None:
         lines += ["", "### Exact certificate", "", report.exact.method, "",
-                  *_md_table(("item", "value"), _exact_rows(report))]
+                  *_md_table(("item", "value"), exact_rows(report))]
     if report.link_failures is not None:
         lines += ["", "### Link failures", ""]
         if report.link_failures.skipped:
             lines.append(report.link_failures.skipped)
         else:
-            lines += [*_md_table(("edge", "reachable", "max Im^2/Re", "b_max", "(17)",
-                                  "coordinated"), _failure_rows(report)),
+            lines += [*_md_table(LINK_FAILURE_HEADER, link_failure_rows(report)),
                       "", f"Critical links: {_edges(report.link_failures.critical)}"]
-    lines += ["", f"**Verdict:** {_verdict(report)}"]
+    lines += ["", f"**Verdict:** {eigen_verdict(report)}"]
     return "\n".join(lines)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -16,10 +17,26 @@ from matplotlib.collections import PathCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from cpfkit.coordination.condition17 import abscissa_sweep
-from cpfkit.coordination.report import EigenReport
+from cpfkit.coordination.condition17 import Condition17, abscissa_sweep
 
-__all__ = ["EigenPlot", "b_sweep_values", "plot_eigen_report"]
+__all__ = ["EigenData", "EigenPlot", "b_sweep_values", "plot_eigen_report"]
+
+
+class EigenData(Protocol):
+    """What the plot reads from an eigen report.
+
+    :class:`~cpfkit.coordination.report.EigenReport` is one; the plot depends
+    on this interface only.
+    """
+
+    gains: Any
+    laplacian_eigenvalues: np.ndarray
+    closed_loop_eigenvalues: np.ndarray
+    condition17: Condition17
+    spectral_abscissa: float
+
+    @property
+    def l11_eigenvalues(self) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -55,7 +72,7 @@ class EigenPlot:
     current: Line2D
 
 
-def b_sweep_values(report: EigenReport, num: int = 200) -> np.ndarray:
+def b_sweep_values(report: EigenData, num: int = 200) -> np.ndarray:
     """Log-spaced b from ``b_max / 100`` to ``10 b_max`` (or around b when b_max is infinite).
 
     The report's b and b_max are included exactly.
@@ -71,17 +88,17 @@ def b_sweep_values(report: EigenReport, num: int = 200) -> np.ndarray:
     return np.unique(np.concatenate([values, extra]))
 
 
-def plot_eigen_report(report: EigenReport, num: int = 200,
+def plot_eigen_report(report: EigenData, num: int = 200,
                       figure: Figure | None = None) -> EigenPlot:
     """Draw the eigenvalues of L and A_cl and the spectral abscissa of A_cl against b.
 
     Parameters
     ----------
-    report : EigenReport
+    report : EigenData
     num : int, optional
         Number of swept b values.
     figure : Figure, optional
-        Figure to draw into (a new 10 x 4.2 in figure by default).
+        Figure to draw into (a new 11 x 5 in figure by default).
 
     Returns
     -------
@@ -94,7 +111,7 @@ def plot_eigen_report(report: EigenReport, num: int = 200,
     >>> p.laplacian.get_offsets().shape, float(p.b_max.get_xdata()[0])
     ((3, 2), 8.0)
     """
-    fig = figure or Figure(figsize=(10, 4.2), layout="constrained")
+    fig = figure or Figure(figsize=(11, 5.0), layout="constrained")
     plane, sweep = fig.subplots(1, 2)
     lap = report.laplacian_eigenvalues
     acl = report.closed_loop_eigenvalues
@@ -106,8 +123,11 @@ def plot_eigen_report(report: EigenReport, num: int = 200,
     plane.axhline(0.0, color="0.8", lw=0.6)
     plane.set_xlabel("Re")
     plane.set_ylabel("Im")
+    plane.set_aspect("equal", adjustable="datalim")
+    plane.margins(0.15)
+    plane.grid(True, lw=0.4, alpha=0.5)
     plane.set_title(f"eigenvalues (a = {report.gains.a:g}, b = {report.gains.b:g})")
-    plane.legend(loc="best")
+    plane.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncols=2)
 
     b_values = b_sweep_values(report, num)
     values = abscissa_sweep(report.l11_eigenvalues, report.gains.a, b_values)
@@ -121,7 +141,8 @@ def plot_eigen_report(report: EigenReport, num: int = 200,
                             label=f"b = {report.gains.b:g}")
     sweep.set_xscale("log")
     sweep.set_xlabel("b")
-    sweep.set_ylabel("spectral abscissa")
-    sweep.set_title(f"spectral abscissa against b (a = {report.gains.a:g})")
-    sweep.legend(loc="best")
+    sweep.set_ylabel("spectral abscissa max Re lambda [1/s]")
+    sweep.grid(True, lw=0.4, alpha=0.5)
+    sweep.set_title(f"spectral abscissa of A_cl against b (a = {report.gains.a:g})")
+    sweep.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncols=3)
     return EigenPlot(fig, plane, sweep, laplacian, closed, abscissa, b_line, current)

@@ -14,38 +14,21 @@ from typing import Any
 
 import numpy as np
 
-from cpfkit.simulation.simulate import SimulationResult
+from cpfkit.simulation.simulate import SimulationResult, table_columns
 
-__all__ = ["CSV_QUANTITIES", "format_summary", "summary_json", "trajectory_columns",
-           "trajectory_table", "write_summary_json", "write_trajectory_csv"]
-
-#: CSV column stem -> series of :meth:`SimulationResult.series`.
-CSV_QUANTITIES = {"x": "x", "y": "y", "psi": "psi", "v": "v", "r": "r", "s": "s", "xi": "xi",
-                  "xe": "x_e", "ye": "y_e", "psie": "psi_e", "F": "F", "N": "N"}
+__all__ = ["format_summary", "summary_json", "trajectory_columns", "write_summary_json",
+           "write_trajectory_csv"]
 
 
-def trajectory_columns(n: int) -> list[str]:
-    """Column names of the CSV of ``n`` robots.
-
-    Examples
-    --------
-    >>> trajectory_columns(2)[:3], len(trajectory_columns(2))
-    (['t', 'x_1', 'y_1'], 25)
-    """
-    return ["t"] + [f"{stem}_{i + 1}" for i in range(n) for stem in CSV_QUANTITIES]
-
-
-def trajectory_table(result: SimulationResult) -> np.ndarray:
-    """The CSV body as an array (K+1, 1 + 12 n), columns as :func:`trajectory_columns`."""
-    per_robot = np.stack([result.series(name) for name in CSV_QUANTITIES.values()], axis=-1)
-    return np.column_stack([result.t, per_robot.reshape(result.t.size, -1)])
+#: Column names of ``trajectory.csv`` for n robots (those of :meth:`SimulationResult.table`).
+trajectory_columns = table_columns
 
 
 def write_trajectory_csv(result: SimulationResult, path: str | Path) -> Path:
     """Write ``trajectory.csv`` of ``result`` to ``path``."""
+    names, table = result.table()
     buffer = io.StringIO()
-    np.savetxt(buffer, trajectory_table(result), fmt="%.17g", delimiter=",",
-               header=",".join(trajectory_columns(result.n)), comments="")
+    np.savetxt(buffer, table, fmt="%.17g", delimiter=",", header=",".join(names), comments="")
     out = Path(path)
     out.write_text(buffer.getvalue(), encoding="utf-8")
     return out
@@ -71,6 +54,14 @@ def format_summary(summary: dict[str, Any]) -> str:
              f"({summary['wall_time_s']:.3f} s wall time)",
              f"final max |x_e|, |y_e|: {err['max_abs_path_error']:.3e} m; "
              f"max |xi_i - xi_j| over edges: {err['max_abs_coordination_error']:.3e}"]
+    settling = summary["settling"]
+    lines.append(f"settled (every error below {settling['tolerance']:g}) at t = "
+                 f"{settling['time']:g} s" if settling["converged"] else
+                 f"NOT settled: some error is not below {settling['tolerance']:g} at the end")
+    lines.append("peak " + ", ".join(
+        f"|{name}| {peak['value']:.3g} (robot {peak['robot']}, t = {peak['time']:g} s)"
+        for name in ("F", "N")
+        for peak in [max(summary["peaks"][name], key=lambda p: p["value"])]))
     crossings = summary["speed_crossings"]
     if crossings:
         shown = ", ".join(f"robot {c['robot']} at t = {c['time']:.4f} s ({c['direction']})"

@@ -36,7 +36,8 @@ required. The built-in :func:`default_scenario` reproduces Section IV.
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import KW_ONLY, dataclass, field, replace
+from decimal import Decimal
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -50,7 +51,7 @@ from cpfkit.errors import CpfkitError, ScenarioError
 from cpfkit.symbolic.gains import Gains
 from cpfkit.symbolic.path import Circle, Line
 
-__all__ = ["MAX_STEPS", "RobotSpec", "Scenario", "default_scenario", "load_scenario",
+__all__ = ["MAX_STEPS", "Robot", "Scenario", "default_scenario", "load_scenario",
            "parse_scenario"]
 
 #: Upper bound on duration / dt.
@@ -58,60 +59,128 @@ MAX_STEPS = 100_000_000
 DEFAULT_SCENARIO = "paper_section4.toml"
 _STATE_KEYS = ("x", "y", "psi", "v", "r", "s")
 _OPTIONAL_STATE = {"r": 0.0, "s": 0.0}
+#: Scenario attribute -> its key in scenario files (the name in error messages).
+_FIELD_NAMES = {"leader_speed": "leader.speed", "dt": "simulation.dt",
+                "duration": "simulation.duration"}
 
 
 @dataclass(frozen=True)
-class RobotSpec:
-    """One robot: its path and its state at t = 0.
+class Robot:
+    """One robot: the path it follows and its state at t = 0.
 
-    Attributes
+    Parameters
     ----------
     path : Line or Circle
         The path to follow.
-    initial : tuple of float
-        ``(x, y, psi, v, r, s)`` at t = 0.
+    x, y : float
+        Position [m] in the inertial frame.
+    psi : float
+        Heading [rad] from the x axis.
+    v : float
+        Speed [m/s] (a speed that reaches 0 is outside Proposition 1).
+    r : float, default 0
+        Yaw rate [rad/s].
+    s : float, default 0
+        Abscissa [m] of the virtual target on the path.
+
+    Raises
+    ------
+    ScenarioError
+        If ``path`` is not a line or a circle, or a value is not finite.
+
+    Examples
+    --------
+    >>> Robot(Circle(radius=2.0), x=0.0, y=-5.0, psi=0.0, v=0.2).initial
+    (0.0, -5.0, 0.0, 0.2, 0.0, 0.0)
     """
 
     path: Line | Circle
-    initial: tuple[float, float, float, float, float, float]
+    _: KW_ONLY
+    x: float
+    y: float
+    psi: float
+    v: float
+    r: float = 0.0
+    s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.path, Line | Circle):
+            raise ScenarioError(f"robot.path must be a Line or a Circle, got {self.path!r}")
+        for key in _STATE_KEYS:
+            object.__setattr__(self, key, finite_real(f"robot.{key}", getattr(self, key),
+                                                      ScenarioError))
+
+    @property
+    def initial(self) -> tuple[float, float, float, float, float, float]:
+        """``(x, y, psi, v, r, s)`` at t = 0."""
+        return (self.x, self.y, self.psi, self.v, self.r, self.s)
+
+
+def _default_coordination() -> CoordinationGains:
+    return CoordinationGains(2, 1)
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario (see the module docstring for the TOML schema).
+    """A validated fleet scenario (see the module docstring for the TOML schema).
 
-    Attributes
+    Parameters
     ----------
-    leader_speed : float
-        v_L > 0 (constant, so ``d/dt (R v_L) = 0`` in eq. 9).
-    gains : Gains
+    robots : sequence of Robot
+        Robot i is the i-th entry (labels 1..n).
+    graph : Digraph or sequence of [i, j]
+        The communication graph on robots 1..n; an edge ``[i, j]`` means
+        robot i receives xi_j from robot j.
+    leader_speed : float, default 0.1
+        v_L > 0, the rate of xi (rad/s on circles, m/s on lines); constant,
+        so ``d/dt (R v_L) = 0`` in eq. (9).
+    gains : Gains, default Gains()
         Gains of Proposition 1.
-    coordination : CoordinationGains
+    coordination : CoordinationGains, default a = 2, b = 1
         a, b of eq. (18).
-    graph : Digraph
-        The communication graph on robots 1..n.
-    robots : tuple of RobotSpec
-    dt, duration : float
-        Step and length [s] of the simulation.
+    dt, duration : float, default 0.01 and 200
+        Step and length [s] of the simulation; ``duration`` is a whole number
+        of steps.
     name : str
         Where the scenario came from.
+
+    Examples
+    --------
+    >>> robots = [Robot(Line(point=(0.0, y)), x=-1.0, y=y + 1.0, psi=0.0, v=0.5)
+    ...           for y in (0.0, 3.0)]
+    >>> s = Scenario(robots, [[1, 2], [2, 1]], leader_speed=0.5, duration=20.0)
+    >>> s.n, s.steps, s.coordination.a, s.gains.k2
+    (2, 2000, 2.0, 0.8)
     """
 
-    leader_speed: float
-    gains: Gains
-    coordination: CoordinationGains
+    robots: tuple[Robot, ...]
     graph: Digraph
-    robots: tuple[RobotSpec, ...]
-    dt: float
-    duration: float
+    leader_speed: float = 0.1
+    gains: Gains = field(default_factory=Gains)
+    coordination: CoordinationGains = field(default_factory=_default_coordination)
+    dt: float = 0.01
+    duration: float = 200.0
     name: str = "scenario"
 
     def __post_init__(self) -> None:
-        positive_finite("leader.speed", self.leader_speed, ScenarioError)
-        dt = positive_finite("simulation.dt", self.dt, ScenarioError)
-        duration = positive_finite("simulation.duration", self.duration, ScenarioError)
-        if not self.robots:
+        robots = tuple(self.robots)
+        for k, robot in enumerate(robots, start=1):
+            if not isinstance(robot, Robot):
+                raise ScenarioError(f"robots[{k}] must be a Robot, got {robot!r}")
+        object.__setattr__(self, "robots", robots)
+        if not robots:
             raise ScenarioError("robots must list at least one robot, got none")
+        if not isinstance(self.graph, Digraph):
+            object.__setattr__(self, "graph", Digraph.from_edges(self.graph, n=len(robots)))
+        if not isinstance(self.gains, Gains):
+            raise ScenarioError(f"gains must be a Gains, got {self.gains!r}")
+        if not isinstance(self.coordination, CoordinationGains):
+            raise ScenarioError(f"coordination must be a CoordinationGains, "
+                                f"got {self.coordination!r}")
+        for key in ("leader_speed", "dt", "duration"):
+            object.__setattr__(self, key, positive_finite(_FIELD_NAMES[key], getattr(self, key),
+                                                          ScenarioError))
+        dt, duration = self.dt, self.duration
         if self.graph.n != len(self.robots):
             raise ScenarioError(f"graph has {self.graph.n} robots but robots lists "
                                 f"{len(self.robots)}")
@@ -166,7 +235,7 @@ class Scenario:
 def _table(name: str, value: object, allowed: tuple[str, ...],
            required: tuple[str, ...] = ()) -> dict[str, Any]:
     if not isinstance(value, dict):
-        raise ScenarioError(f"{name or 'scenario'} must be a table, got {value!r}")
+        raise ScenarioError(f"{name or 'scenario'} must be a table, got {_shown(value)}")
     prefix = f"{name}." if name else ""
     unknown = sorted(set(value) - set(allowed))
     if unknown:
@@ -178,21 +247,40 @@ def _table(name: str, value: object, allowed: tuple[str, ...],
     return value
 
 
+def _exact(name: str, value: object) -> int | float | Decimal:
+    """A number of a scenario file as written (TOML decimals are read as Decimal)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, Decimal)):
+        raise ScenarioError(f"{name} must be a number, got {_shown(value)}")
+    if isinstance(value, Decimal) and not value.is_finite():
+        raise ScenarioError(f"{name} must be finite, got {float(value)!r}")
+    return value
+
+
 def _number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{name} must be a number, got {value!r}")
-    return finite_real(name, value, ScenarioError)
+    return finite_real(name, float(_exact(name, value)), ScenarioError)
+
+
+def _shown(value: object) -> str:
+    """``value`` as written in the file: decimals without the ``Decimal(...)`` wrapper."""
+    if isinstance(value, Decimal):
+        return str(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_shown(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k!r}: {_shown(v)}" for k, v in value.items()) + "}"
+    return repr(value)
 
 
 def _pair(name: str, value: object) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
-        raise ScenarioError(f"{name} must be a pair [x, y], got {value!r}")
+        raise ScenarioError(f"{name} must be a pair [x, y], got {_shown(value)}")
     return (_number(f"{name}[0]", value[0]), _number(f"{name}[1]", value[1]))
 
 
 def _path(name: str, value: object) -> Line | Circle:
     if not isinstance(value, dict) or "type" not in value:
-        raise ScenarioError(f"{name}.type is required (\"circle\" or \"line\"), got {value!r}")
+        raise ScenarioError(f"{name}.type is required (\"circle\" or \"line\"), "
+                            f"got {_shown(value)}")
     kind = value["type"]
     if kind == "circle":
         t = _table(name, value, ("type", "center", "radius", "direction", "start_angle"),
@@ -202,7 +290,7 @@ def _path(name: str, value: object) -> Line | Circle:
             raise ScenarioError(f"{name}.direction must be \"ccw\" or \"cw\", got {direction!r}")
         radius = _number(f"{name}.radius", t["radius"])
         if not radius > 0:
-            raise ScenarioError(f"{name}.radius must be > 0, got {t['radius']!r}")
+            raise ScenarioError(f"{name}.radius must be > 0, got {_shown(t['radius'])}")
         return Circle(center=_pair(f"{name}.center", t["center"]), radius=radius,
                       direction=direction,
                       start_angle=_number(f"{name}.start_angle", t.get("start_angle", 0.0)))
@@ -213,26 +301,26 @@ def _path(name: str, value: object) -> Line | Circle:
     raise ScenarioError(f"{name}.type must be \"circle\" or \"line\", got {kind!r}")
 
 
-def _robot(k: int, value: object) -> RobotSpec:
+def _robot(k: int, value: object) -> Robot:
     name = f"robots[{k}]"
     t = _table(name, value, ("path", "initial"), ("path", "initial"))
     init = _table(f"{name}.initial", t["initial"], _STATE_KEYS,
                   tuple(s for s in _STATE_KEYS if s not in _OPTIONAL_STATE))
-    state = tuple(_number(f"{name}.initial.{s}", init.get(s, _OPTIONAL_STATE.get(s)))
-                  for s in _STATE_KEYS)
-    return RobotSpec(path=_path(f"{name}.path", t["path"]), initial=state)  # type: ignore[arg-type]
+    state = {s: _number(f"{name}.initial.{s}", init.get(s, _OPTIONAL_STATE.get(s)))
+             for s in _STATE_KEYS}
+    return Robot(_path(f"{name}.path", t["path"]), **state)
 
 
 def _graph(value: object, n: int) -> Digraph:
     t = _table("graph", value, ("edges",), ("edges",))
     edges = t["edges"]
     if not isinstance(edges, list):
-        raise ScenarioError(f"graph.edges must be a list of pairs [i, j], got {edges!r}")
+        raise ScenarioError(f"graph.edges must be a list of pairs [i, j], got {_shown(edges)}")
     for k, e in enumerate(edges):
         if not isinstance(e, list) or len(e) != 2 \
                 or any(isinstance(x, bool) or not isinstance(x, int) for x in e):
             raise ScenarioError(f"graph.edges[{k}] must be a pair of integer labels [i, j], "
-                                f"got {e!r}")
+                                f"got {_shown(e)}")
     return Digraph.from_edges(edges, n=n)
 
 
@@ -258,16 +346,17 @@ robots, simulation)
                  ("leader", "graph", "robots", "simulation"))
     leader = _table("leader", doc["leader"], ("speed",), ("speed",))
     gains_in = _table("gains", doc.get("gains", {}), ("k1", "k2", "k3", "k4", "eps0", "a", "b"))
-    numbers = {k: _number(f"gains.{k}", v) for k, v in gains_in.items()}
+    numbers = {k: _exact(f"gains.{k}", v) for k, v in gains_in.items()}
     robots_in = doc["robots"]
     if not isinstance(robots_in, list) or not robots_in:
         raise ScenarioError(f"robots must be a non-empty array of tables [[robots]], "
-                            f"got {robots_in!r}")
+                            f"got {_shown(robots_in)}")
     robots = tuple(_robot(k, r) for k, r in enumerate(robots_in))
     sim = _table("simulation", doc["simulation"], ("dt", "duration"), ("dt", "duration"))
     try:
-        gains = Gains(**{k: v for k, v in numbers.items() if k not in ("a", "b")})
-        coordination = CoordinationGains(numbers.get("a", 2.0), numbers.get("b", 1.0))
+        gains = Gains(**{k: float(v) for k, v in numbers.items() if k not in ("a", "b")})
+        # a and b stay as written (0.1 is 1/10), as in `cpfkit eigen -a 2 -b 0.1`.
+        coordination = CoordinationGains(numbers.get("a", 2), numbers.get("b", 1))
     except CpfkitError as exc:
         raise ScenarioError(str(exc)) from None
     return Scenario(leader_speed=_number("leader.speed", leader["speed"]), gains=gains,
@@ -296,7 +385,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
 
 def _parse_text(text: str, name: str) -> Scenario:
     try:
-        data = tomllib.loads(text)
+        data = tomllib.loads(text, parse_float=Decimal)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario {name!r} is not valid TOML: {exc}") from None
     return parse_scenario(data, name=name)

@@ -19,11 +19,33 @@ import numpy as np
 from cpfkit.codegen.robot import CONTROL_NAMES, DIAGNOSTIC_NAMES, STATE_NAMES
 from cpfkit.errors import ScenarioError
 from cpfkit.simulation.backends import Progress, run_c, run_casadi
+from cpfkit.simulation.metrics import (
+    SETTLING_TOLERANCE,
+    LyapunovSeries,
+    lyapunov_series,
+    peak_abs,
+    settling_time,
+)
 from cpfkit.simulation.scenario import Scenario
 
-__all__ = ["BACKENDS", "SimulationResult", "SpeedCrossing", "simulate", "speed_crossings"]
+__all__ = ["BACKENDS", "TABLE_QUANTITIES", "SimulationResult", "SpeedCrossing", "simulate",
+           "speed_crossings", "table_columns"]
 
 BACKENDS = ("c", "casadi")
+#: Column stem of :meth:`SimulationResult.table` -> series of :meth:`SimulationResult.series`.
+TABLE_QUANTITIES = {"x": "x", "y": "y", "psi": "psi", "v": "v", "r": "r", "s": "s", "xi": "xi",
+                    "xe": "x_e", "ye": "y_e", "psie": "psi_e", "F": "F", "N": "N"}
+
+
+def table_columns(n: int) -> list[str]:
+    """Column names of :meth:`SimulationResult.table` (and of ``trajectory.csv``) for n robots.
+
+    Examples
+    --------
+    >>> table_columns(2)[:3], len(table_columns(2))
+    (['t', 'x_1', 'y_1'], 25)
+    """
+    return ["t"] + [f"{stem}_{i + 1}" for i in range(n) for stem in TABLE_QUANTITIES]
 
 
 @dataclass(frozen=True)
@@ -74,7 +96,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class SimulationResult:
     """Trajectory of a fleet (all arrays read-only).
 
@@ -96,10 +118,15 @@ class SimulationResult:
         Step [s].
     wall_time : float
         Seconds spent integrating (including any build of the C library).
-    edges : tuple of (int, int)
-        1-based edges of the graph, for coordination errors.
-    scenario : str
-        Name of the scenario.
+    scenario : Scenario
+        What was simulated: paths, gains, graph.
+
+    Examples
+    --------
+    >>> from cpfkit.simulation.scenario import default_scenario
+    >>> result = simulate(default_scenario().with_time(duration=1.0), backend="casadi")
+    >>> result.states.shape, result.series("v").shape, len(result.coordination_errors()[0])
+    ((101, 3, 6), (101, 3), 3)
     """
 
     t: np.ndarray
@@ -110,13 +137,17 @@ class SimulationResult:
     backend: str
     dt: float
     wall_time: float
-    edges: tuple[tuple[int, int], ...]
-    scenario: str
+    scenario: Scenario
 
     @property
     def n(self) -> int:
         """Number of robots."""
         return int(self.states.shape[1])
+
+    @property
+    def edges(self) -> tuple[tuple[int, int], ...]:
+        """1-based edges ``(i, j)`` of the graph (robot i receives xi_j)."""
+        return tuple(self.scenario.graph.edge_list())
 
     def series(self, name: str) -> np.ndarray:
         """One quantity for all robots, shape (K+1, n): a state, command or diagnostic name."""
@@ -124,26 +155,126 @@ class SimulationResult:
                              (DIAGNOSTIC_NAMES, self.diagnostics)):
             if name in names:
                 return array[:, :, names.index(name)]
-        raise KeyError(f"unknown series {name!r}")
+        raise KeyError(f"unknown series {name!r}; one of "
+                       f"{', '.join(STATE_NAMES + CONTROL_NAMES + DIAGNOSTIC_NAMES)}")
 
-    def summary(self) -> dict[str, Any]:
-        """Final errors, v = 0 crossings and wall time, as plain Python data."""
-        xi = self.series("xi")[-1]
+    def coordination_errors(self) -> tuple[list[str], np.ndarray]:
+        """``xi_i - xi_j`` over every edge ``[i, j]``: labels and an array (K+1, m)."""
+        xi = self.series("xi")
+        labels = [f"xi_{i}-xi_{j}" for i, j in self.edges]
+        values = np.column_stack([xi[:, i - 1] - xi[:, j - 1] for i, j in self.edges]) \
+            if self.edges else np.zeros((self.t.size, 0))
+        return labels, values
+
+    def error_signals(self) -> tuple[list[str], np.ndarray]:
+        """Every error that must vanish: x_e, y_e, psi_e and eta of each robot, then the
+        coordination error of each edge. Labels and an array (K+1, 4 n + m)."""
+        labels = [f"{name}_{i + 1}" for name in ("x_e", "y_e", "psi_e", "eta")
+                  for i in range(self.n)]
+        columns = [self.series(name) for name in ("x_e", "y_e", "psi_e", "eta")]
+        edge_labels, edge_values = self.coordination_errors()
+        return labels + edge_labels, np.column_stack([*columns, edge_values])
+
+    def settling_time(self, tolerance: float = SETTLING_TOLERANCE) -> float | None:
+        """Time after which every error of :meth:`error_signals` stays below ``tolerance``."""
+        return settling_time(self.t, self.error_signals()[1], tolerance)
+
+    def lyapunov(self) -> LyapunovSeries:
+        """V (5) and V2 of each robot along the trajectory (see :func:`lyapunov_series`)."""
+        g = self.scenario.gains
+        curvature = np.array([robot.path.arc()[3] for robot in self.scenario.robots])
+        return lyapunov_series(self.states, self.controls, self.diagnostics, curvature,
+                               g.as_dict())
+
+    def speed_targets(self) -> np.ndarray:
+        """``R_i v_L``, the speed of robot i once the fleet is coordinated (eq. 8)."""
+        return np.array([robot.path.radius for robot in self.scenario.robots]) \
+            * self.scenario.leader_speed
+
+    def summary(self, tolerance: float = SETTLING_TOLERANCE) -> dict[str, Any]:
+        """Final errors, settling, actuator peaks, v = 0 crossings and wall time, as plain data.
+
+        Keys: ``scenario``, ``backend``, ``robots``, ``dt``, ``duration``,
+        ``steps``, ``final_errors`` (``x_e``, ``y_e``, ``psi_e``, ``eta`` per
+        robot, ``coordination`` per edge and the largest of each kind),
+        ``speed_targets`` (``R_i v_L``), ``settling`` (``tolerance``, ``time``
+        or None, ``converged``), ``peaks`` (``F`` and ``N``: per robot the
+        largest ``|value|`` and its ``time``), ``speed_crossings`` and
+        ``wall_time_s``.
+        """
         final = {name: [float(x) for x in self.series(name)[-1]]
                  for name in ("x_e", "y_e", "psi_e", "eta")}
-        coordination = {f"xi_{i}-xi_{j}": float(xi[i - 1] - xi[j - 1]) for i, j in self.edges}
+        labels, values = self.coordination_errors()
+        coordination = {label: float(values[-1, k]) for k, label in enumerate(labels)}
+        settled = self.settling_time(tolerance)
+        peaks = {name: [{"robot": i + 1, "value": p.value, "time": p.time}
+                        for i, p in enumerate(peak_abs(self.t, self.series(name)))]
+                 for name in ("F", "N")}
         return {
-            "scenario": self.scenario, "backend": self.backend, "robots": self.n,
+            "scenario": self.scenario.name, "backend": self.backend, "robots": self.n,
             "dt": self.dt, "duration": float(self.t[-1]), "steps": int(self.t.size - 1),
             "final_errors": {**final, "coordination": coordination,
                              "max_abs_path_error": max(abs(x) for k in ("x_e", "y_e")
                                                        for x in final[k]),
+                             "max_abs_heading_error": max(abs(x) for x in final["psi_e"]),
+                             "max_abs_speed_error": max(abs(x) for x in final["eta"]),
                              "max_abs_coordination_error": max(
                                  (abs(v) for v in coordination.values()), default=0.0)},
+            "speed_targets": [float(x) for x in self.speed_targets()],
+            "settling": {"tolerance": tolerance, "time": settled,
+                         "converged": settled is not None},
+            "peaks": peaks,
             "speed_crossings": [{"robot": c.robot, "time": c.time, "direction": c.direction}
                                 for c in self.crossings],
             "wall_time_s": self.wall_time,
         }
+
+    def table(self) -> tuple[list[str], np.ndarray]:
+        """The trajectory as one table: column names and an array (K+1, 1 + 12 n).
+
+        Columns ``t``, then for each robot i ``x_i, y_i, psi_i, v_i, r_i, s_i,
+        xi_i, xe_i, ye_i, psie_i, F_i, N_i`` (the columns of ``trajectory.csv``).
+        """
+        names = table_columns(self.n)
+        per_robot = np.stack([self.series(name) for name in TABLE_QUANTITIES.values()], axis=-1)
+        return names, np.column_stack([self.t, per_robot.reshape(self.t.size, -1)])
+
+    def to_pandas(self) -> Any:
+        """The :meth:`table` as a ``pandas.DataFrame`` (``pip install "cpfkit[pandas]"``)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("SimulationResult.to_pandas needs pandas: "
+                              'pip install "cpfkit[pandas]"') from None
+        names, values = self.table()
+        return pd.DataFrame(values, columns=names)
+
+    def plot(self, axes: Any = None) -> Any:
+        """Draw Figs. 4 and 5 of the paper for this run (see :func:`cpfkit.reports.figures`).
+
+        Parameters
+        ----------
+        axes : sequence of four matplotlib Axes, optional
+            Paths, speeds, coordination errors and y_e; a new 2 x 2 figure by default.
+
+        Returns
+        -------
+        cpfkit.reports.figures.OverviewPlot
+            The figure and the artists of each panel.
+        """
+        from cpfkit.reports.figures import plot_overview
+
+        return plot_overview(self, axes)
+
+    def __repr__(self) -> str:
+        settled = self.settling_time()
+        _labels, values = self.coordination_errors()
+        return (f"<SimulationResult {self.scenario.name!r}: {self.n} robots, "
+                f"{self.t.size - 1} steps of {self.dt:g} s ({self.backend}); final max |y_e| "
+                f"{np.max(np.abs(self.series('y_e')[-1])):.2e} m, max |xi_i - xi_j| "
+                f"{np.max(np.abs(values[-1]), initial=0.0):.2e}; "
+                + ("not settled" if settled is None else f"settled at t = {settled:g} s")
+                + f"; {len(self.crossings)} v = 0 crossings>")
 
 
 def simulate(scenario: Scenario, *, backend: Literal["c", "casadi"] = "c",
@@ -190,5 +321,4 @@ def simulate(scenario: Scenario, *, backend: Literal["c", "casadi"] = "c",
     return SimulationResult(
         t=_readonly(t), states=_readonly(states), controls=_readonly(controls),
         diagnostics=_readonly(diags), crossings=speed_crossings(t, states[:, :, 3]),
-        backend=backend, dt=fleet.dt, wall_time=wall,
-        edges=tuple(scenario.graph.edge_list()), scenario=scenario.name)
+        backend=backend, dt=fleet.dt, wall_time=wall, scenario=scenario)

@@ -185,7 +185,8 @@ def check_closed_loop_spectrum(context: VerifyContext,
 
 @claim("C2", "(13), (20)", "exact+sampled",
        "the eigenvalues of A_cl (20) are -a and the roots of lambda^2 + a lambda + b mu for "
-       "mu in sigma(L11), independent of C = diag(1/R_i)")
+       "mu in sigma(L11), independent of C = diag(1/R_i)",
+       cost=0.8)
 def _check_c2(ctx: VerifyContext) -> Outcome:
     return check_closed_loop_spectrum(ctx)
 
@@ -264,6 +265,7 @@ def check_lin_lemma(context: VerifyContext,
 
 
 @claim("C4", "Lin's lemma", "exact+sampled",
-       "a digraph has a globally reachable vertex exactly when 0 is a simple eigenvalue of L")
+       "a digraph has a globally reachable vertex exactly when 0 is a simple eigenvalue of L",
+       cost=1.8)
 def _check_c4(ctx: VerifyContext) -> Outcome:
     return check_lin_lemma(ctx)

@@ -2,14 +2,14 @@
 
 :func:`residual` brings an expression that should vanish identically to a
 canonical form; a claim holds exactly when that form is the integer 0. The
-steps are sound rewrites only: polynomial expansion, product-to-sum
-trigonometric identities (``fu.TR8``), ``sqrt(f)`` with ``f`` factored (which
-sympy simplifies only when a factor is provably positive), and clearing of
-denominators.
+steps are sound rewrites only: polynomial expansion, clearing of denominators,
+product-to-sum trigonometric identities (``fu.TR8``) and ``sqrt(f)`` with ``f``
+factored (which sympy simplifies only when a factor is provably positive).
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
 from types import SimpleNamespace
 from typing import Any, Literal
 
@@ -50,18 +50,34 @@ def error_state(v_sign: Sign = "real", y_sign: Sign = "real") -> ErrorState:
                       _signed_symbol("v", v_sign), r, s)
 
 
+@lru_cache(maxsize=4096)
+def _factored_radical(radical: Any) -> Any:
+    # The same few radicands recur hundreds of times in one expression and across the
+    # sign cases of a proof; factoring each once is most of what the reduction costs.
+    return sp.sqrt(sp.factor(radical.base)) ** radical.exp.p
+
+
+def _is_radical(e: Any) -> bool:
+    return bool(e.is_Pow and e.exp.is_Rational and e.exp.q == 2)
+
+
 def _factored_radicals(expr: Any) -> Any:
-    def is_radical(e: Any) -> bool:
-        return bool(e.is_Pow and e.exp.is_Rational and e.exp.q == 2)
+    return expr.replace(_is_radical, _factored_radical)
 
-    def factored(e: Any) -> Any:
-        return sp.sqrt(sp.factor(e.base)) ** e.exp.p
 
-    return expr.replace(is_radical, factored)
+def _cleared_numerator(expr: Any) -> Any:
+    numerator, _ = sp.fraction(sp.together(expr))
+    return sp.expand(numerator)
 
 
 def residual(expr: Any) -> Any:
     """Canonical form of ``expr``; it is ``0`` exactly when the reduction proves ``expr == 0``.
+
+    The cheap rewrites come first: expansion, then, when ``expr`` holds no
+    square root, clearing denominators (all that an identity of rational
+    functions of the trigonometric terms needs). Only if those leave a
+    remainder are the product-to-sum identities applied and the radicands
+    factored, before the denominators are cleared again.
 
     Examples
     --------
@@ -74,9 +90,10 @@ def residual(expr: Any) -> Any:
     out = sp.expand(expr)
     if out == 0:
         return sp.Integer(0)
+    if not any(_is_radical(p) for p in out.atoms(sp.Pow)) and _cleared_numerator(out) == 0:
+        return sp.Integer(0)
     out = _factored_radicals(sp.expand(TR8(out)))
     out = sp.expand(out)
     if out == 0:
         return sp.Integer(0)
-    numerator, _ = sp.fraction(sp.together(out))
-    return sp.expand(numerator)
+    return _cleared_numerator(out)

@@ -169,7 +169,8 @@ _SAMPLED_TOL = 1e-9
 
 @claim("V1", "(5), (6)", "exact+sampled",
        "with r = phi and s_dot from (4), V_dot = (6) identically for v > 0 and v < 0, "
-       "and (6) <= 0")
+       "and (6) <= 0",
+       cost=3.0)
 def _check_lyapunov_rate(ctx: VerifyContext) -> Outcome:
     for case, res in _v1_residuals(ctx.law):
         if res != 0:
@@ -212,7 +213,8 @@ def _backstepping_residual(law: PathFollowingLaw) -> Any:
 
 @claim("V2", "(3), (6)", "exact+sampled",
        "with N from (3), dV2/dt = (6) - k4 (r - phi)^2 for V2 = V + (r - phi)^2/2 "
-       "(the backstepping step)")
+       "(the backstepping step)",
+       shares="V1", cost=0.8)
 def _check_backstepping(ctx: VerifyContext) -> Outcome:
     res = _backstepping_residual(ctx.law)
     if res != 0:
@@ -262,7 +264,8 @@ def _sigma_reference(y: float, v_sign: float, k2: float, eps0: float) -> list[mp
 
 @claim("A1", "Prop. 1", "exact+sampled",
        "the closed forms of d sigma/d y_e and d^2 sigma/d y_e^2 used by phi_dot are the "
-       "derivatives of sigma; sigma is C^1 at y_e = 0")
+       "derivatives of sigma; sigma is C^1 at y_e = 0",
+       cost=1.3)
 def _check_sigma_slopes(ctx: VerifyContext) -> Outcome:
     law, gains = ctx.law, symbolic_gains()
     for v_sign in ("positive", "negative"):
@@ -328,7 +331,8 @@ _DELTA_OFFSETS = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12, 1e-14, 1e-16)
 
 @claim("D1", "Prop. 1", "exact+sampled",
        "Delta (psi_e - sigma) = sin psi_e - sin sigma, and Delta is continuous at psi_e = sigma "
-       "with the exact limit cos sigma (not 1 as printed)")
+       "with the exact limit cos sigma (not 1 as printed)",
+       cost=0.8)
 def _check_delta(ctx: VerifyContext) -> Outcome:
     p, q = sp.symbols("psi_e sigma", real=True)
     delta = ctx.law.delta(p, q, SYMPY)
@@ -403,7 +407,8 @@ _N1_DIGITS = 30
 
 
 @claim("N1", "(3), (4)", "sampled",
-       "the CasADi and sympy forms of phi, N and s_dot agree at sampled states")
+       "the CasADi and sympy forms of phi, N and s_dot agree at sampled states",
+       cost=2.3)
 def _check_engines_agree(ctx: VerifyContext) -> Outcome:
     inputs = _sampled_inputs(ctx)
     inputs["y_e"] = np.where(inputs["y_e"] == 0.0, 1e-3, inputs["y_e"])

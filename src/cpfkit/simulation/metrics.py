@@ -1,0 +1,140 @@
+"""What a trajectory says about a design: settling time, actuator peaks and Lyapunov functions.
+
+The functions take plain arrays, so that they serve any trajectory (a
+simulation, a replayed run, a campaign): :class:`~cpfkit.simulation.simulate.SimulationResult`
+calls them for its summary.
+
+* :func:`settling_time` - the time after which every error stays below a
+  tolerance (:data:`SETTLING_TOLERANCE` by default);
+* :func:`peak_abs` - the largest magnitude of each column and when it occurs;
+* :func:`lyapunov_series` - V of eq. (5) and the backstepping function
+  V2 = V + (r - phi)^2 / 2 along the trajectory, from the same law and the
+  same Lyapunov functions that the proofs use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cpfkit.symbolic.functions import GAIN_NAMES, evaluate, law_function
+from cpfkit.symbolic.kinematics import ErrorState
+from cpfkit.symbolic.lyapunov import backstepping_lyapunov, lyapunov
+
+__all__ = ["SETTLING_TOLERANCE", "LyapunovSeries", "Peak", "lyapunov_series", "peak_abs",
+           "settling_time"]
+
+#: Default tolerance of :func:`settling_time`, in the units of each error (m, rad, m/s, xi).
+SETTLING_TOLERANCE = 1e-3
+
+
+def settling_time(t: np.ndarray, errors: np.ndarray,
+                  tolerance: float = SETTLING_TOLERANCE) -> float | None:
+    """The first sample time after which every error stays below ``tolerance`` in magnitude.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (K+1,)
+        Sample times.
+    errors : numpy.ndarray, shape (K+1, m)
+        One column per error signal.
+    tolerance : float
+        Bound on ``|error|`` (strict).
+
+    Returns
+    -------
+    float or None
+        ``t_k`` such that ``|errors[j]| < tolerance`` for every ``j >= k``;
+        None when the last sample is not below the tolerance (not settled
+        within the horizon). A sample that is not finite counts as above it.
+
+    Examples
+    --------
+    >>> t = np.arange(5.0)
+    >>> settling_time(t, np.array([[1.0], [1e-4], [2e-3], [1e-4], [0.0]]))
+    3.0
+    >>> settling_time(t, np.array([[0.0], [0.0], [0.0], [0.0], [1.0]])) is None
+    True
+    """
+    above = ~np.all(np.abs(np.asarray(errors)) < tolerance, axis=1)
+    if above.size == 0 or above[-1]:
+        return None
+    if not above.any():
+        return float(t[0])
+    return float(t[int(np.flatnonzero(above)[-1]) + 1])
+
+
+@dataclass(frozen=True)
+class Peak:
+    """The largest magnitude of one signal and the first time it is reached."""
+
+    value: float
+    time: float
+
+
+def peak_abs(t: np.ndarray, values: np.ndarray) -> tuple[Peak, ...]:
+    """``max |values[:, i]|`` for each column ``i``, with its time.
+
+    Examples
+    --------
+    >>> peak_abs(np.array([0.0, 1.0, 2.0]), np.array([[1.0, 0.0], [-3.0, 0.5], [2.0, 0.1]]))
+    (Peak(value=3.0, time=1.0), Peak(value=0.5, time=1.0))
+    """
+    magnitude = np.abs(np.asarray(values))
+    at = np.argmax(magnitude, axis=0)
+    return tuple(Peak(float(magnitude[k, i]), float(t[k])) for i, k in enumerate(at))
+
+
+@dataclass(frozen=True)
+class LyapunovSeries:
+    """V (5) and V2 of each robot along a trajectory (read-only arrays, shape (K+1, n))."""
+
+    V: np.ndarray
+    V2: np.ndarray
+
+
+def lyapunov_series(states: np.ndarray, controls: np.ndarray, diagnostics: np.ndarray,
+                    curvature: np.ndarray, gains: dict[str, float]) -> LyapunovSeries:
+    """Evaluate V of eq. (5) and V2 = V + (r - phi)^2 / 2 along a trajectory.
+
+    sigma and phi come from :func:`~cpfkit.symbolic.functions.law_function`
+    at the sampled errors, speed, yaw rate and force; V and V2 from
+    :func:`~cpfkit.symbolic.lyapunov.lyapunov` and
+    :func:`~cpfkit.symbolic.lyapunov.backstepping_lyapunov`, the functions
+    that claims V1 and V2 differentiate.
+
+    Parameters
+    ----------
+    states : numpy.ndarray, shape (K+1, n, 6)
+        ``x, y, psi, v, r, s``.
+    controls : numpy.ndarray, shape (K+1, n, 3)
+        ``F, N, s_dot``.
+    diagnostics : numpy.ndarray, shape (K+1, n, 5)
+        ``x_e, y_e, psi_e, xi, eta``.
+    curvature : numpy.ndarray, shape (n,)
+        ``c_c`` of each robot's path (constant on lines and circles).
+    gains : dict
+        ``k1, k2, k3, k4, eps0``.
+
+    Returns
+    -------
+    LyapunovSeries
+
+    Notes
+    -----
+    With r = phi, (6) makes V non-increasing; with N from (3), V2 is
+    non-increasing while sign(v) is constant. Where sign(v) changes, sigma
+    jumps and so do V and V2.
+    """
+    x_e, y_e, psi_e = (diagnostics[..., k] for k in range(3))
+    v, r, s = states[..., 3], states[..., 4], states[..., 5]
+    out = evaluate(law_function(), x_e=x_e, y_e=y_e, psi_e=psi_e, v=v, r=r, s=s,
+                   F=controls[..., 0], c_c=np.broadcast_to(curvature, v.shape),
+                   **{g: gains[g] for g in GAIN_NAMES})
+    state = ErrorState(x_e, y_e, psi_e, v, r, s)
+    V = np.asarray(lyapunov(state, out["sigma"]), dtype=float)
+    V2 = np.asarray(backstepping_lyapunov(state, out["sigma"], out["phi"]), dtype=float)
+    V.setflags(write=False)
+    V2.setflags(write=False)
+    return LyapunovSeries(V, V2)

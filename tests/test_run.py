@@ -1,0 +1,303 @@
+"""``cpfkit run``: one command writes the report, the figures and the C package.
+
+The default scenario runs once for the module; the two failing examples run
+through the command line. The report's numbers are compared with those of
+``cpfkit eigen --format json`` and ``cpfkit simulate``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import multiprocessing
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from cpfkit.cli.main import main
+from cpfkit.codegen.package import generate_package, library_sources
+from cpfkit.coordination.report import eigen_report
+from cpfkit.errors import CodegenError
+from cpfkit.reports import run as run_module
+from cpfkit.reports.eigen import summary_rows
+from cpfkit.reports.run import run
+from cpfkit.reports.run_report import write_figures
+from cpfkit.reports.run_result import STAGES
+from cpfkit.simulation.scenario import default_scenario, load_scenario
+from cpfkit.simulation.simulate import simulate
+from tests._html import check_self_contained_html
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+FIGURES = ("fig4_paths", "fig4_speeds", "fig5_coordination", "fig5_path_errors", "lyapunov",
+           "controls", "eigenvalues")
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory, build_cache):
+    out = tmp_path_factory.mktemp("run") / "cpfkit-run"
+    stages = []
+    result = run(None, out, jobs=2, cache=build_cache,
+                 on_stage=lambda *event: stages.append(event))
+    return result, out, stages
+
+
+def test_the_default_design_holds(default_run):
+    result, out, _ = default_run
+    assert result.ok and result.exit_code == 0 and result.failures == ()
+    assert all(c.passed for c in result.claims) and len(result.claims) == 12
+    assert result.eigen.coordinated
+    for name in ("report.md", "report.html", "summary.json", "trajectory.csv"):
+        assert (out / name).is_file()
+    for name in FIGURES:
+        with Image.open(out / "figures" / f"{name}.png") as image:
+            image.verify()
+    assert sorted(p.name for p in (out / "c").iterdir()) == sorted(result.package.files)
+    assert not multiprocessing.active_children()
+
+
+def test_default_scenario_ends_coordinated_on_the_paths(default_run):
+    """Acceptance: coordination errors and |y_e| below 1e-6, speeds within 1e-6 of R_i v_L."""
+    summary = json.loads((default_run[1] / "summary.json").read_text())
+    errors = summary["simulation"]["final_errors"]
+    assert errors["max_abs_coordination_error"] < 1e-6
+    assert max(abs(y) for y in errors["y_e"]) < 1e-6
+    assert max(abs(e) for e in errors["eta"]) < 1e-6  # eta = v - R v_L (eq. 8)
+    assert summary["simulation"]["speed_targets"] == pytest.approx([0.2, 0.3, 0.4])
+
+
+def test_summary_json_is_the_result_summary(default_run):
+    result, out, _ = default_run
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary == json.loads(json.dumps(result.summary()))
+    assert set(summary) == {"cpfkit", "scenario", "verdict", "claims", "eigen", "simulation",
+                            "simulation_error", "codegen", "files", "stage_seconds"}
+    assert summary["verdict"] == {"ok": True, "text": result.verdict, "failures": []}
+    assert set(summary["stage_seconds"]) == {*STAGES, "total"}
+    assert [c["id"] for c in summary["claims"]] == [c.id for c in result.claims]
+    for rel in summary["files"].values():
+        assert (out / rel).is_file()
+
+
+def test_the_eigen_report_is_that_of_cpfkit_eigen(default_run, capsys):
+    summary = json.loads((default_run[1] / "summary.json").read_text())
+    code = main(["eigen", "--edges", "1:2,2:3,3:1", "-a", "2", "-b", "1", "--radii", "2,3,4",
+                 "--exact", "--link-failures", "--format", "json"])
+    assert code == 0
+    assert json.loads(capsys.readouterr().out) == summary["eigen"]
+
+
+def test_the_simulation_is_that_of_cpfkit_simulate(default_run, tmp_path, build_cache,
+                                                   monkeypatch, capsys):
+    monkeypatch.setenv("CPFKIT_CACHE_DIR", str(build_cache))
+    out = default_run[1]
+    assert main(["simulate", "--out", str(tmp_path / "sim")]) == 0
+    capsys.readouterr()
+    alone = json.loads((tmp_path / "sim" / "summary.json").read_text())
+    in_run = json.loads((out / "summary.json").read_text())["simulation"]
+    for summary in (alone, in_run):
+        assert summary.pop("wall_time_s") > 0
+    assert in_run == alone
+    csv = (tmp_path / "sim" / "trajectory.csv").read_bytes()
+    assert (out / "trajectory.csv").read_bytes() == csv
+
+
+def test_the_c_package_is_the_one_that_simulated(default_run):
+    result, out, _ = default_run
+    package = generate_package(default_scenario())
+    assert package.files == result.package.files
+    for name, text in package.files.items():
+        assert (out / "c" / name).read_text(encoding="utf-8") == text
+    # the simulation ran the library built from the same code: the files differ only by the
+    # hash of their inputs in the provenance banners, which for the package covers the scenario
+    library = library_sources("double")
+    assert library.input_hash != package.input_hash
+    for name, text in library.files.items():
+        assert package.files[name].replace(package.input_hash, "sha") == \
+            text.replace(library.input_hash, "sha")
+
+
+def test_the_report_shows_the_numbers_of_the_results(default_run):
+    result, out, _ = default_run
+    md = (out / "report.md").read_text()
+    lines = md.splitlines()
+    assert lines[0] == "# cpfkit run: built-in paper_section4.toml"
+    assert lines[2].startswith("**Verdict: the design holds: all 12 claims hold")
+    for quantity, value in summary_rows(result.eigen):
+        assert f"| {quantity} | {value.replace('|', chr(92) + '|')} |" in md
+    sim = result.simulation.summary()
+    assert f"Settled at t = {sim['settling']['time']:g} s" in md
+    for peak in sim["peaks"]["N"]:
+        assert f"| {peak['robot']} |" in md and f"{peak['value']:.4g}" in md
+    for name in FIGURES:
+        assert f"](figures/{name}.png)" in md
+    assert "make -C c" in md
+
+
+def test_report_html_is_self_contained_and_parses(default_run):
+    html = (default_run[1] / "report.html").read_text(encoding="utf-8")
+    assert check_self_contained_html(html) == len(FIGURES)
+    assert "Verdict: the design holds" in html
+
+
+def test_each_stage_is_announced_with_its_time(default_run):
+    result, _, stages = default_run
+    assert stages[0][:2] == ("claims", None)
+    finished = {name: seconds for name, seconds, _ in stages if seconds is not None}
+    assert set(finished) == set(STAGES)
+    assert finished == {k: v for k, v in result.stage_seconds.items() if k in STAGES}
+    assert stages[-1][0] == "report"
+
+
+def test_other_figure_formats_are_embedded_in_the_html(default_run, tmp_path):
+    from cpfkit.reports.run_report import run_figures
+
+    result = default_run[0]
+    figures = run_figures(None, result.eigen)
+    for fmt, mime in (("svg", "image/svg+xml"), ("pdf", "image/png")):
+        root = tmp_path / fmt
+        root.mkdir()
+        written = write_figures(figures, root, fmt)
+        assert written.files == {"eigenvalues": f"figures/eigenvalues.{fmt}"}
+        assert (root / "figures" / f"eigenvalues.{fmt}").stat().st_size > 0
+        assert written.images["figures/eigenvalues." + fmt][0] == mime
+    with pytest.raises(ValueError, match=r"figure format must be one of png, svg, pdf"):
+        write_figures(figures, tmp_path, "jpg")
+
+
+# ----------------------------------------------------------------------------- examples
+def _run_cli(args, capsys):
+    code = main(["run", *args])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_gains_that_violate_17_exit_1_and_the_errors_grow(tmp_path, build_cache, monkeypatch,
+                                                          capsys):
+    monkeypatch.setenv("CPFKIT_CACHE_DIR", str(build_cache))
+    out = tmp_path / "v17"
+    out.mkdir()
+    (out / "old.txt").write_text("replaced by --force")
+    code, stdout, err = _run_cli(["--scenario", str(EXAMPLES / "violates17.toml"), "--out",
+                                  str(out), "--force", "--format", "json", "--jobs", "2"], capsys)
+    assert code == 1
+    summary = json.loads(stdout)
+    assert not (out / "old.txt").exists() and (out / "report.md").is_file()
+    failures = summary["verdict"]["failures"]
+    assert any(f.startswith("(17) fails: a^2/b = 0.4545 is not above max Im(mu)^2/Re(mu) = 0.5 "
+                            "(margin -0.04545); b must be below b_max = 2") for f in failures)
+    assert summary["eigen"]["condition17"]["holds"] is False
+    assert summary["eigen"]["spectral_abscissa"] > 0
+    assert "(17) fails" in (out / "report.md").read_text()
+    assert "claims" in err and "figures" in err  # the stage lines went to stderr
+    # the coordination errors grow: the figure plots these values
+    result = simulate(load_scenario(EXAMPLES / "violates17.toml"), cache=build_cache)
+    _, errors = result.coordination_errors()
+    late = np.abs(errors[result.t >= 180]).max()
+    early = np.abs(errors[(result.t >= 30) & (result.t <= 50)]).max()
+    assert late > 10 * early
+
+
+def test_a_graph_without_a_globally_reachable_vertex_names_its_sink_components(
+        tmp_path, build_cache, monkeypatch, capsys):
+    monkeypatch.setenv("CPFKIT_CACHE_DIR", str(build_cache))
+    out = tmp_path / "split"
+    code, stdout, _ = _run_cli(["--scenario", str(EXAMPLES / "unreachable.toml"), "--out",
+                                str(out), "--animate", "--jobs", "2"], capsys)
+    assert code == 1
+    assert ("no globally reachable vertex: the sink components {1, 2}, {3, 4} hear no one "
+            "outside themselves and cannot agree on xi") in stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["eigen"]["sink_sets"] == [[1, 2], [3, 4]]
+    assert len(summary["verdict"]["failures"]) == 1  # (17) itself holds: sigma(L) is real
+    with Image.open(out / "fleet.gif") as gif:
+        assert gif.n_frames > 10
+    # the pairs agree within themselves and settle at different xi
+    result = simulate(load_scenario(EXAMPLES / "unreachable.toml"), cache=build_cache)
+    xi = result.series("xi")
+    assert abs(xi[-1, 0] - xi[-1, 1]) < 1e-6 and abs(xi[-1, 2] - xi[-1, 3]) < 1e-6
+    gap = xi[:, 0] - xi[:, 2]
+    assert abs(gap[-1]) > 1.0 and abs(gap[-1] - gap[-1000]) < 1e-9
+
+
+@pytest.mark.parametrize("name", ["triangle", "inline5"])
+def test_converging_examples_hold(name, default_run, build_cache):
+    """These use the default gains k1..k4, eps0, so the claims of the default run are theirs."""
+    scenario = load_scenario(EXAMPLES / f"{name}.toml")
+    assert scenario.gains == default_scenario().gains
+    simulation = simulate(scenario, cache=build_cache)
+    eigen = eigen_report(scenario.graph, scenario.coordination,
+                         radii=[r.path.radius for r in scenario.robots], exact=True,
+                         link_failures=True)
+    result = dataclasses.replace(default_run[0], scenario=scenario, eigen=eigen,
+                                 simulation=simulation)
+    assert result.failures == ()
+    summary = simulation.summary()
+    assert summary["final_errors"]["max_abs_coordination_error"] < 1e-6
+    assert max(abs(y) for y in summary["final_errors"]["y_e"]) < 1e-6
+    np.testing.assert_allclose(simulation.series("v")[-1], simulation.speed_targets(), atol=1e-6)
+    if name == "inline5":
+        edges = scenario.graph.edge_list()
+        assert not any((j, i) in edges for i, j in edges)  # no bidirectional link
+        x, y = simulation.series("x")[-1], simulation.series("y")[-1]
+        angles = np.arctan2(y, x)
+        assert np.ptp(angles) < 1e-6  # in line: one ray from the centre
+    else:
+        x = simulation.series("x")[-1]
+        assert x[0] - x[1] == pytest.approx(4.0, abs=1e-6)  # robot 1 leads by 4 m
+        assert x[1] == pytest.approx(x[2], abs=1e-6)
+
+
+# ----------------------------------------------------------------------------- contract
+def test_a_non_empty_out_is_kept_without_force(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    code, _, err = _run_cli(["--out", str(out)], capsys)
+    assert code == 2
+    assert "is not empty; use --force to replace it" in err and "Traceback" not in err
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_bad_scenario_writes_nothing(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((EXAMPLES / "triangle.toml").read_text().replace("speed = 0.5",
+                                                                     "speed = -0.5"))
+    code, _, err = _run_cli(["--scenario", str(bad), "--out", str(tmp_path / "out")], capsys)
+    assert code == 2
+    assert "error: leader.speed must be > 0, got -0.5" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+def test_a_failed_run_leaves_no_partial_directory(tmp_path, monkeypatch, capsys):
+    def broken(*args, **kwargs):
+        raise CodegenError("compiler exploded")
+
+    monkeypatch.setattr(run_module, "simulate", broken)
+    code, _, err = _run_cli(["--out", str(tmp_path / "out"), "--jobs", "2"], capsys)
+    assert code == 2 and "compiler exploded" in err
+    assert list(tmp_path.iterdir()) == []
+    assert not multiprocessing.active_children()
+
+
+def test_run_options_are_checked(tmp_path, capsys):
+    with pytest.raises(run_module.RunError, match=r"figure_format must be one of png, svg, pdf, "
+                                                  r"got 'gif'"):
+        run(None, tmp_path / "x", figure_format="gif")
+    code, _, err = _run_cli(["--out", str(tmp_path / "y"), "--jobs", "0"], capsys)
+    assert code == 2 and "--jobs must be >= 1, got 0" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_run_help_states_the_conventions():
+    out = subprocess.run([sys.executable, "-m", "cpfkit", "run", "--help"], capture_output=True,
+                         text=True, check=True).stdout
+    assert "vehicle i receives" in out and "L = D - A" in out
+    assert re.search(r"--figure-format \{png,svg,pdf\}", out)
+    assert "Exit 0 when all claims hold" in out
