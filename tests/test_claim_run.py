@@ -52,10 +52,11 @@ def test_a_context_that_cannot_cross_processes_is_checked_here():
 
 
 def test_leaving_early_ends_every_worker():
-    with pytest.raises(KeyError), ClaimRun(SOME, jobs=2) as claims:
-        assert claims._pool is not None
-        raise KeyError("interrupted")
-    assert not multiprocessing.active_children()
+    for _ in range(4):  # the workers are reaped every time, not by luck of timing
+        with pytest.raises(KeyError), ClaimRun(SOME, jobs=2) as claims:
+            assert claims.in_background
+            raise KeyError("interrupted")
+        assert not multiprocessing.active_children()
 
 
 def test_results_need_the_with_block_and_jobs_are_checked():
@@ -68,11 +69,27 @@ def test_results_need_the_with_block_and_jobs_are_checked():
     assert not multiprocessing.active_children()
 
 
-def test_seconds_cover_the_claims(capsys):
+class _Clock:
+    """A perf_counter that advances by one second per reading."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def perf_counter(self) -> float:
+        self.now += 1.0
+        return self.now
+
+
+def test_in_this_process_the_claims_time_starts_when_they_do(monkeypatch):
+    clock = _Clock()
+    monkeypatch.setattr(registry, "time", clock)
     with ClaimRun(["S1", "C3"], jobs=1) as claims:
-        assert claims.seconds is None
+        assert not claims.in_background and claims.seconds is None
+        clock.now += 100.0  # the caller works for a while before asking for the results
         results = claims.results()
-    assert claims.seconds >= max(r.seconds for r in results)
+    # readings: entry, start of results, S1 start/end, C3 start/end, end of results
+    assert [r.seconds for r in results] == [1.0, 1.0]
+    assert claims.seconds == 5.0
 
 
 def test_verify_takes_jobs(capsys):

@@ -59,3 +59,8 @@ def test_the_checker_catches_what_it_must():
 def test_an_image_without_data_is_an_error():
     with pytest.raises(KeyError):
         render_html([Image("missing.png", "c")], "t", {})
+
+
+def test_a_pdf_figure_is_a_link_in_markdown():
+    text = render_markdown([Image("figures/f.pdf", "Fig. 4")])
+    assert text.strip() == "[Fig. 4 (PDF)](figures/f.pdf)"

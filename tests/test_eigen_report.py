@@ -202,6 +202,17 @@ def test_failing_verdicts(edges, a, b, verdict):
     assert verdict in format_eigen_report(r)
 
 
+@pytest.mark.parametrize(("edges", "a", "b", "text"), [
+    ("1:2,2:3,3:1", 1, Fraction(11, 5),
+     "spectral abscissa max Re(lambda) 0.0225794 (unstable: errors grow like exp(0.0225794 t))"),
+    ("1:2,1:3", 2, 1, "spectral abscissa max Re(lambda) 0 (not asymptotically stable: no decay)"),
+])
+def test_the_abscissa_says_growth_or_no_decay(edges, a, b, text):
+    from cpfkit.coordination import parse_edges
+
+    assert text in _squeeze(format_eigen_report(eigen_report(parse_edges(edges), a, b)))
+
+
 def test_exact_certificate_decides_on_the_boundary():
     g = Digraph.from_edges([[1, 2], [2, 3], [3, 1]])
     r = eigen_report(g, Fraction(1), Fraction(2), exact=True)  # a^2/b = 1/2 = rhs exactly

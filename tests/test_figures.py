@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import math
 import subprocess
 import sys
@@ -75,6 +74,8 @@ def test_speeds_and_their_targets(paper):
         np.testing.assert_array_equal(_ydata(p[f"robot {i + 1}"]), paper.series("v")[:, i])
         assert _ydata(p[f"target {i + 1}"]).tolist() == [pytest.approx(target)] * 2
     assert p.axes.get_ylabel() == "v [m/s]" and p.axes.get_xlabel() == "t [s]"
+    legend = [t.get_text() for t in p.axes.get_legend().get_texts()]
+    assert legend == ["robot 1", "robot 2", "robot 3", "targets R_i v_L"]
 
 
 def test_coordination_errors_as_in_the_paper_and_over_every_edge(paper):
@@ -85,9 +86,14 @@ def test_coordination_errors_as_in_the_paper_and_over_every_edge(paper):
     assert paper_view.axes.get_ylabel() == "xi_1 - xi_j [rad]"
     edges = F.plot_coordination_errors(paper, edges=True, log=True, tolerance=1e-3)
     assert sorted(edges.artists) == ["tolerance", "xi_1-xi_2", "xi_2-xi_3", "xi_3-xi_1"]
-    np.testing.assert_array_equal(_ydata(edges["xi_3-xi_1"]), np.abs(xi[:, 2] - xi[:, 0]))
+    np.testing.assert_array_equal(_ydata(edges["xi_3-xi_1"]),
+                                  np.maximum(np.abs(xi[:, 2] - xi[:, 0]), F.LOG_FLOOR))
     assert edges.axes.get_yscale() == "log"
     assert _ydata(edges["tolerance"]).tolist() == [1e-3, 1e-3]
+    # one colour per pair of robots, in both views
+    assert paper_view["xi_1-xi_2"].get_color() == edges["xi_1-xi_2"].get_color()
+    assert paper_view["xi_1-xi_3"].get_color() == edges["xi_3-xi_1"].get_color()
+    assert len({edges[k].get_color() for k in ("xi_1-xi_2", "xi_2-xi_3", "xi_3-xi_1")}) == 3
 
 
 def test_path_errors(paper):
@@ -95,7 +101,9 @@ def test_path_errors(paper):
     np.testing.assert_array_equal(_ydata(p["robot 2"]), paper.series("y_e")[:, 1])
     assert p.axes.get_ylabel() == "y_e [m]"
     log = F.plot_path_errors(paper, log=True)
-    np.testing.assert_array_equal(_ydata(log["robot 2"]), np.abs(paper.series("y_e")[:, 1]))
+    np.testing.assert_array_equal(_ydata(log["robot 2"]),
+                                  np.maximum(np.abs(paper.series("y_e")[:, 1]), F.LOG_FLOOR))
+    assert log.axes.get_ylabel() == "|y_e| [m]"
 
 
 def test_lyapunov_functions_and_the_crossings_of_v_zero(paper, build_cache):
@@ -154,8 +162,3 @@ def test_animation_is_a_gif_of_the_fleet(paper, tmp_path):
     assert frames[0] == 0 and frames[-1] == paper.t.size - 1
 
 
-def test_a_figure_saves_as_png(paper):
-    buffer = io.BytesIO()
-    F.plot_paths(paper).figure.savefig(buffer, format="png")
-    with Image.open(io.BytesIO(buffer.getvalue())) as image:
-        image.verify()

@@ -51,23 +51,31 @@ def test_keyword_construction_with_default_gains():
     assert (scenario.dt, scenario.steps) == (0.01, 1000)
 
 
-@pytest.mark.parametrize(("build", "message"), [
-    (lambda: cpf.Robot("circle", x=0, y=0, psi=0, v=1), r"robot.path must be a Line or a Circle"),
-    (lambda: cpf.Robot(cpf.Line(), x=0, y=float("nan"), psi=0, v=1), r"robot.y must be finite"),
-    (lambda: cpf.Robot(cpf.Line(), x=0, y=0, psi=0), r"missing 1 required keyword"),
-    (lambda: cpf.Scenario([object()], []), r"robots\[1\] must be a Robot"),
-    (lambda: cpf.Scenario([], []), r"robots must list at least one robot"),
-    (lambda: cpf.Scenario([cpf.Robot(cpf.Line(), x=0, y=0, psi=0, v=1)], [],
-                          gains={"k1": 1}), r"gains must be a Gains"),
-    (lambda: cpf.Scenario([cpf.Robot(cpf.Line(), x=0, y=0, psi=0, v=1)], [],
-                          coordination=(2, 1)), r"coordination must be a CoordinationGains"),
-    (lambda: cpf.Scenario([cpf.Robot(cpf.Line(), x=0, y=0, psi=0, v=1)], [],
-                          leader_speed=0), r"leader.speed must be > 0, got 0"),
-    (lambda: cpf.Scenario([cpf.Robot(cpf.Line(), x=0, y=0, psi=0, v=1)], [[1, 2]]),
-     r"label"),
+def _one_robot():
+    return [cpf.Robot(cpf.Line(), x=0, y=0, psi=0, v=1)]
+
+
+@pytest.mark.parametrize(("build", "error", "message"), [
+    (lambda: cpf.Robot("circle", x=0, y=0, psi=0, v=1), cpf.ScenarioError,
+     r"^robot.path must be a Line or a Circle, got 'circle'$"),
+    (lambda: cpf.Robot(cpf.Line(), x=0, y=float("nan"), psi=0, v=1), cpf.ScenarioError,
+     r"^robot.y must be finite, got nan$"),
+    (lambda: cpf.Robot(cpf.Line(), x=0, y=0, psi=0), TypeError,
+     r"missing 1 required keyword-only argument: 'v'"),
+    (lambda: cpf.Scenario([*_one_robot(), object()], []), cpf.ScenarioError,
+     r"^robots\[1\] must be a Robot, got <object object"),
+    (lambda: cpf.Scenario([], []), cpf.ScenarioError,
+     r"^robots must list at least one robot, got none$"),
+    (lambda: cpf.Scenario(_one_robot(), [], gains={"k1": 1}), cpf.ScenarioError,
+     r"^gains must be a Gains, got \{'k1': 1\}$"),
+    (lambda: cpf.Scenario(_one_robot(), [], coordination=(2, 1)), cpf.ScenarioError,
+     r"^coordination must be a CoordinationGains, got \(2, 1\)$"),
+    (lambda: cpf.Scenario(_one_robot(), [], leader_speed=0), cpf.ScenarioError,
+     r"^leader.speed must be > 0, got 0$"),
+    (lambda: cpf.Scenario(_one_robot(), [[1, 2]]), cpf.GraphError, r"label 2"),
 ])
-def test_bad_construction_names_the_field(build, message):
-    with pytest.raises((cpf.CpfkitError, TypeError), match=message):
+def test_bad_construction_names_the_field(build, error, message):
+    with pytest.raises(error, match=message):
         build()
 
 

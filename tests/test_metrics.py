@@ -32,6 +32,25 @@ def test_settling_time_of_no_samples_is_none():
     assert settling_time(np.zeros(0), np.zeros((0, 2))) is None
 
 
+def test_convergence_needs_a_hold_at_the_end(paper):
+    settling = paper.summary()["settling"]
+    assert settling["hold"] == pytest.approx(20.0) and settling["converged"]
+    late = paper.summary(hold_fraction=0.9)
+    assert late["settling"]["time"] == settling["time"] and not late["settling"]["converged"]
+    from cpfkit.reports.trajectory import settling_text
+
+    assert settling_text(late).startswith("NOT converged: every error is below 0.001 only from "
+                                          f"t = {settling['time']:g} s, less than the hold of "
+                                          "180 s before the end")
+
+
+def test_the_summary_has_speeds_and_the_spread_of_xi(paper):
+    s = paper.summary()
+    assert s["final_speeds"] == paper.series("v")[-1].tolist()
+    xi = paper.series("xi")[-1]
+    assert s["final_errors"]["xi_spread"] == float(xi.max() - xi.min())
+
+
 def test_peaks_take_the_magnitude_and_its_first_time():
     t = np.array([0.0, 0.5, 1.0])
     assert peak_abs(t, np.array([[-2.0], [1.0], [2.0]])) == (Peak(2.0, 0.0),)

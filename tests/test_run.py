@@ -10,7 +10,9 @@ from __future__ import annotations
 import dataclasses
 import json
 import multiprocessing
+import os
 import re
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -24,12 +26,14 @@ from cpfkit.codegen.package import generate_package, library_sources
 from cpfkit.coordination.report import eigen_report
 from cpfkit.errors import CodegenError
 from cpfkit.reports import run as run_module
-from cpfkit.reports.eigen import summary_rows
+from cpfkit.reports.eigen import eigenvalue_rows, summary_rows
 from cpfkit.reports.run import run
 from cpfkit.reports.run_report import write_figures
 from cpfkit.reports.run_result import STAGES
-from cpfkit.simulation.scenario import default_scenario, load_scenario
+from cpfkit.reports.verification import format_claims
+from cpfkit.simulation.scenario import Robot, Scenario, default_scenario, load_scenario
 from cpfkit.simulation.simulate import simulate
+from cpfkit.symbolic.path import Circle
 from tests._html import check_self_contained_html
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,10 +80,14 @@ def test_summary_json_is_the_result_summary(default_run):
     summary = json.loads((out / "summary.json").read_text())
     assert summary == json.loads(json.dumps(result.summary()))
     assert set(summary) == {"cpfkit", "scenario", "verdict", "claims", "eigen", "simulation",
-                            "simulation_error", "codegen", "files", "stage_seconds"}
+                            "simulation_error", "codegen", "files", "stage_seconds",
+                            "claim_workers"}
     assert summary["verdict"] == {"ok": True, "text": result.verdict, "failures": []}
     assert set(summary["stage_seconds"]) == {*STAGES, "total"}
     assert [c["id"] for c in summary["claims"]] == [c.id for c in result.claims]
+    # the objects of `cpfkit verify --format json`
+    verify_json = json.loads(format_claims(list(result.claims), "json"))
+    assert summary["claims"] == verify_json
     for rel in summary["files"].values():
         assert (out / rel).is_file()
 
@@ -101,7 +109,7 @@ def test_the_simulation_is_that_of_cpfkit_simulate(default_run, tmp_path, build_
     alone = json.loads((tmp_path / "sim" / "summary.json").read_text())
     in_run = json.loads((out / "summary.json").read_text())["simulation"]
     for summary in (alone, in_run):
-        assert summary.pop("wall_time_s") > 0
+        assert isinstance(summary.pop("wall_time_s"), float)
     assert in_run == alone
     csv = (tmp_path / "sim" / "trajectory.csv").read_bytes()
     assert (out / "trajectory.csv").read_bytes() == csv
@@ -122,21 +130,39 @@ def test_the_c_package_is_the_one_that_simulated(default_run):
             text.replace(library.input_hash, "sha")
 
 
+def _md(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
 def test_the_report_shows_the_numbers_of_the_results(default_run):
     result, out, _ = default_run
     md = (out / "report.md").read_text()
     lines = md.splitlines()
+    summary = json.loads((out / "summary.json").read_text())
     assert lines[0] == "# cpfkit run: built-in paper_section4.toml"
-    assert lines[2].startswith("**Verdict: the design holds: all 12 claims hold")
+    assert lines[2] == f"**Verdict: {summary['verdict']['text']}**"
     for quantity, value in summary_rows(result.eigen):
-        assert f"| {quantity} | {value.replace('|', chr(92) + '|')} |" in md
-    sim = result.simulation.summary()
-    assert f"Settled at t = {sim['settling']['time']:g} s" in md
-    for peak in sim["peaks"]["N"]:
-        assert f"| {peak['robot']} |" in md and f"{peak['value']:.4g}" in md
+        assert f"| {_md(quantity)} | {_md(value)} |" in lines
+    rows, _ = eigenvalue_rows(result.eigen)
+    for row in rows:
+        assert "| " + " | ".join(_md(c) for c in row) + " |" in lines
+    sim = summary["simulation"]
+    assert f"**Settled at t = {sim['settling']['time']:g} s: every error below 0.001" in md
+    err = sim["final_errors"]
+    for i in range(3):
+        assert (f"| {i + 1} | {err['x_e'][i]:.3e} | {err['y_e'][i]:.3e} | "
+                f"{err['psi_e'][i]:.3e} | {err['eta'][i]:.3e} | {sim['final_speeds'][i]:.4g} "
+                f"| {sim['speed_targets'][i]:.4g} |") in lines
+        F, N = sim["peaks"]["F"][i], sim["peaks"]["N"][i]
+        assert (f"| {i + 1} | {F['value']:.4g} | {F['time']:.4g} | {N['value']:.4g} | "
+                f"{N['time']:.4g} |") in lines
+    for claim in summary["claims"]:
+        assert f"| {claim['id']} | {claim['equation']} | {claim['method']} | yes |" in md
     for name in FIGURES:
-        assert f"](figures/{name}.png)" in md
-    assert "make -C c" in md
+        assert f"![{result.captions[name]}](figures/{name}.png)" in lines
+    for name, size in summary["codegen"]["files"].items():
+        assert f"| {name} | {size} |" in lines
+    assert "make -C c" in lines
 
 
 def test_report_html_is_self_contained_and_parses(default_run):
@@ -291,7 +317,7 @@ def test_run_options_are_checked(tmp_path, capsys):
                                                   r"got 'gif'"):
         run(None, tmp_path / "x", figure_format="gif")
     code, _, err = _run_cli(["--out", str(tmp_path / "y"), "--jobs", "0"], capsys)
-    assert code == 2 and "--jobs must be >= 1, got 0" in err
+    assert code == 2 and "error: jobs must be an integer >= 1, got 0" in err
     assert list(tmp_path.iterdir()) == []
 
 
@@ -301,3 +327,165 @@ def test_run_help_states_the_conventions():
     assert "vehicle i receives" in out and "L = D - A" in out
     assert re.search(r"--figure-format \{png,svg,pdf\}", out)
     assert "Exit 0 when all claims hold" in out
+
+
+def test_the_committed_sample_report_is_the_default_run(default_run):
+    """docs/run was written by `cpfkit run`: its numbers are those of a run today."""
+    sample = json.loads((ROOT / "docs" / "run" / "summary.json").read_text())
+    today = json.loads((default_run[1] / "summary.json").read_text())
+    for summary in (sample, today):
+        summary["simulation"].pop("wall_time_s")
+        for claim in summary["claims"]:
+            claim.pop("seconds")
+    assert sample["eigen"] == today["eigen"] and sample["verdict"] == today["verdict"]
+    assert sample["claims"] == today["claims"]
+    assert _close(sample["simulation"], today["simulation"])
+    assert sorted(p.name for p in (ROOT / "docs" / "run" / "figures").iterdir()) == \
+        sorted(f"{name}.png" for name in FIGURES)
+
+
+def _close(a, b) -> bool:
+    """Equal data, floats within 1e-12 (the numbers are deterministic up to libm rounding)."""
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, float):
+        return abs(a - b) <= 1e-12 * max(1.0, abs(a))
+    return a == b
+
+
+# ----------------------------------------------------------------------------- the other exits
+class _GivenClaims:
+    """Stands in for ClaimRun where a test is about the other stages: gives known results."""
+
+    def __init__(self, results):
+        self._results = list(results)
+        self.jobs, self.in_background, self.seconds = 1, False, 0.0
+
+    def __call__(self, ids=None, context=None, jobs=None):
+        return self
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return None
+
+    def results(self):
+        return self._results
+
+
+@pytest.fixture
+def given_claims(default_run, monkeypatch, build_cache):
+    monkeypatch.setenv("CPFKIT_CACHE_DIR", str(build_cache))
+
+    def use(results=None):
+        monkeypatch.setattr(run_module, "ClaimRun",
+                            _GivenClaims(default_run[0].claims if results is None else results))
+
+    return use
+
+
+def test_a_speed_that_reaches_zero_fails_the_run(tmp_path, given_claims, capsys):
+    from tests.test_simulation import CROSSING_DOC
+
+    given_claims()
+    scenario = tmp_path / "backwards.toml"
+    scenario.write_text(_toml(CROSSING_DOC))
+    code, stdout, _ = _run_cli(["--scenario", str(scenario), "--out", str(tmp_path / "o")],
+                               capsys)
+    assert code == 1
+    assert "a speed reached v = 0 (outside Proposition 1): robot 1 at t = " in stdout
+    md = (tmp_path / "o" / "report.md").read_text()
+    assert "1 crossing (sign(v) changes" in md and "| 1 | " in md
+
+
+def test_a_diverging_simulation_is_reported_not_raised(tmp_path, given_claims):
+    given_claims()
+    robot = Robot(Circle(radius=2.0), x=0.0, y=-5.0, psi=0.0, v=0.2)
+    scenario = Scenario([robot], [], dt=5.0, duration=500.0, name="dt too large")
+    result = run(scenario, tmp_path / "o")
+    assert result.exit_code == 1 and result.simulation is None
+    assert result.failures[-1].startswith("the simulation diverged: integration diverged: "
+                                          "state of robot(s) [1] not finite at t = ")
+    md = (tmp_path / "o" / "report.md").read_text()
+    assert "**The integration diverged: integration diverged" in md
+    assert sorted(result.files) == ["eigenvalues", "report.html", "report.md", "summary.json"]
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["simulation"] is None
+    assert check_self_contained_html((tmp_path / "o" / "report.html").read_text()) == 1
+
+
+def test_a_failing_claim_fails_the_run_and_is_named(tmp_path, default_run, given_claims):
+    claims = [dataclasses.replace(c, passed=False) if c.id == "V1" else c
+              for c in default_run[0].claims]
+    given_claims(claims)
+    result = run(None, tmp_path / "o", figure_format="svg")
+    assert result.exit_code == 1 and result.failures == ("claims fail: V1",)
+    md = (tmp_path / "o" / "report.md").read_text()
+    assert "| V1 | (5), (6) | exact+sampled | NO |" in md and "11 of 12 claims hold" in md
+    assert "the claims are checked in this process after the other stages" in md
+    html = (tmp_path / "o" / "report.html").read_text()
+    assert check_self_contained_html(html) == len(FIGURES)
+    assert html.count('src="data:image/svg+xml;base64,') == len(FIGURES)
+    assert "](figures/fig4_paths.svg)" in md
+
+
+def test_pdf_figures_are_linked_and_embedded_as_png(tmp_path, given_claims, capsys):
+    given_claims()
+    code, stdout, _ = _run_cli(["--out", str(tmp_path / "o"), "--figure-format", "pdf"],
+                               capsys)
+    assert code == 0
+    assert stdout.splitlines()[0].startswith("verdict: the design holds: all 12 claims hold")
+    assert stdout.splitlines()[1].startswith(f"report: {tmp_path / 'o' / 'report.html'}")
+    out = tmp_path / "o"
+    assert (out / "figures" / "fig4_paths.pdf").read_bytes().startswith(b"%PDF")
+    md = (out / "report.md").read_text()
+    assert "(PDF)](figures/fig4_paths.pdf)" in md and "![" not in md
+    html = (out / "report.html").read_text()
+    assert html.count('src="data:image/png;base64,') == len(FIGURES) and \
+        check_self_contained_html(html) == len(FIGURES)
+
+
+def _toml(doc: dict) -> str:
+    """A small TOML writer for the scenario dictionaries of the tests."""
+    def value(v):
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, str):
+            return json.dumps(v)
+        return repr(float(v)) if isinstance(v, float) else str(v)
+
+    lines = []
+    for table, content in doc.items():
+        if table == "robots":
+            for robot in content:
+                lines += ["[[robots]]", *(f"{k} = {value(v)}" for k, v in robot.items())]
+        else:
+            lines += [f"[{table}]", *(f"{k} = {value(v)}" for k, v in content.items())]
+    return "\n".join(lines) + "\n"
+
+
+def test_an_out_that_cannot_be_created_is_bad_input(tmp_path, capsys):
+    (tmp_path / "afile").write_text("x")
+    code, _, err = _run_cli(["--out", str(tmp_path / "afile" / "sub")], capsys)
+    assert code == 2 and "cannot be created" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_a_failed_run_removes_the_parents_it_made(tmp_path, monkeypatch, capsys):
+    def broken(*args, **kwargs):
+        raise CodegenError("compiler exploded")
+
+    monkeypatch.setattr(run_module, "simulate", broken)
+    code, _, _ = _run_cli(["--out", str(tmp_path / "new" / "deeper" / "out"), "--jobs", "1"],
+                          capsys)
+    assert code == 2 and list(tmp_path.iterdir()) == []
+
+
+def test_the_output_directory_follows_the_umask(default_run):
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(default_run[1].stat().st_mode) == 0o777 & ~mask

@@ -38,6 +38,7 @@ _EXPORTS = {
     "GainsError": "cpfkit.errors",
     "GraphError": "cpfkit.errors",
     "Line": "cpfkit.symbolic.path",
+    "OutputError": "cpfkit.reports.output",
     "OutputExistsError": "cpfkit.reports.output",
     "Robot": "cpfkit.simulation.scenario",
     "RunError": "cpfkit.reports.run",

@@ -3,7 +3,7 @@
 It parses the options, calls :func:`cpfkit.reports.run.run`, shows one line per
 stage on stderr and prints the summary (text or JSON) on stdout. Exit 0 when
 every claim holds, a globally reachable vertex exists, (17) holds, the
-simulation settled and no speed reached v = 0; 1 when a condition fails (the
+simulation converged and no speed reached v = 0; 1 when a condition fails (the
 report is written and its verdict names the condition); 2 for bad input
 (nothing is written).
 """
@@ -39,7 +39,8 @@ eigen-analysis of the graph, gains a, b and radii (exact certificate, link
 failures), 3 the C package, 4 the simulation with that C, 5 the figures,
 6 the report.
 Exit 0 when all claims hold, a globally reachable vertex exists, (17) holds,
-the simulation settled (every error below 1e-3 to the end) and no speed
+the simulation converged (every error below 1e-3 from the settling time to the
+end, which leaves at least the last 10 % of the horizon) and no speed
 reached v = 0; 1 when a condition fails (the report names it); 2 for bad
 input, with nothing written. A non-empty --out is replaced only with --force.
 """
@@ -83,12 +84,9 @@ def _steps(done: int, total: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit run`` and return its exit code."""
-    from cpfkit.reports.run import RunError
     from cpfkit.reports.run import run as run_design
 
     jobs = default_jobs() if args.jobs is None else args.jobs
-    if jobs < 1:
-        raise RunError(f"--jobs must be >= 1, got {jobs}")
     print(f"cpfkit run: {args.scenario or 'the built-in Section IV scenario'} -> {args.out}",
           file=sys.stderr)
     result = run_design(args.scenario, args.out, force=args.force, figure_format=args.figure_format,

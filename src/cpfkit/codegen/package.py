@@ -78,9 +78,14 @@ class CPackage:
     generator: str
 
     @property
+    def file_sizes(self) -> dict[str, int]:
+        """Size of each file [bytes], in the order of :attr:`files`."""
+        return {name: len(text.encode()) for name, text in self.files.items()}
+
+    @property
     def size(self) -> int:
         """Total size of the files [bytes]."""
-        return sum(len(text.encode()) for text in self.files.values())
+        return sum(self.file_sizes.values())
 
 
 def _template(name: str) -> str:

@@ -177,18 +177,25 @@ class EigenReport:
         return None if self.exact is None else self.exact.hurwitz
 
     @property
-    def coordinated(self) -> bool:
-        """A globally reachable vertex exists and (17) holds (Proposition 2).
+    def condition17_holds(self) -> bool:
+        """Whether (17) holds.
 
-        When an exact certificate completed, (17) is decided by it (it is
-        equivalent to the Hurwitz property given a globally reachable vertex,
-        claims C2-C3), so gains within rounding of the boundary are judged
-        exactly.
+        With a globally reachable vertex and a completed exact certificate it is
+        decided by the certificate (given such a vertex, (17) is equivalent to
+        the Hurwitz property, claims C2-C3), so gains within rounding of the
+        boundary are judged exactly. Otherwise it is the floating-point
+        comparison (without such a vertex the certificate fails for another
+        reason: 0 is a multiple eigenvalue).
         """
-        if not self.globally_reachable:
-            return False
         exact = self.exact_verdict
-        return self.condition17.holds if exact is None else exact
+        if self.globally_reachable and exact is not None:
+            return exact
+        return self.condition17.holds
+
+    @property
+    def coordinated(self) -> bool:
+        """A globally reachable vertex exists and (17) holds (Proposition 2)."""
+        return bool(self.globally_reachable) and self.condition17_holds
 
     def plot(self, figure: Any = None) -> Any:
         """Draw the eigenvalues and the abscissa against b (see ``plot_eigen_report``).

@@ -100,6 +100,9 @@ def render_markdown(blocks: Sequence[Block]) -> str:
             out.append("")
         elif isinstance(block, Code):
             out += ["```", block.text, "```", ""]
+        elif isinstance(block, Image) and block.path.endswith(".pdf"):
+            # Markdown viewers show PNG and SVG images, not PDF: link to it.
+            out += [f"[{block.caption} (PDF)]({block.path})", ""]
         elif isinstance(block, Image):
             out += [f"![{block.caption}]({block.path})", "", f"*{block.caption}*", ""]
         else:  # pragma: no cover - the Block union is closed

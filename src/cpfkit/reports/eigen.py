@@ -190,6 +190,15 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- rows
+def _abscissa_text(abscissa: float) -> str:
+    """The spectral abscissa with what it means for the coordination errors."""
+    if abscissa < 0:
+        return f"{_fmt(abscissa)} (slowest decay rate {_fmt(-abscissa)} 1/s)"
+    if abscissa > 0:
+        return f"{_fmt(abscissa)} (unstable: errors grow like exp({_fmt(abscissa)} t))"
+    return f"{_fmt(abscissa)} (not asymptotically stable: no decay)"
+
+
 def summary_rows(report: EigenReport) -> list[tuple[str, str]]:
     c = report.condition17
     g = report.graph
@@ -213,9 +222,7 @@ def summary_rows(report: EigenReport) -> list[tuple[str, str]]:
          _fmt(c.b_max) + (" (every mu is real)" if math.isinf(c.b_max) else "")),
         (f"a_min (smallest a for b = {_fmt(report.gains.b)})", _fmt(c.a_min)),
         ("closed loop A_cl (20) Hurwitz", _yes(report.hurwitz)),
-        ("spectral abscissa max Re(lambda)",
-         f"{_fmt(report.spectral_abscissa)} (slowest decay rate "
-         f"{_fmt(max(0.0, -report.spectral_abscissa))} 1/s)"),
+        ("spectral abscissa max Re(lambda)", _abscissa_text(report.spectral_abscissa)),
     ]
     t = report.tightness
     if t is not None:
@@ -323,21 +330,26 @@ def sink_sets_text(report: EigenReport, limit: int = 8) -> str:
     return text + (f" and {len(sets) - limit} more" if len(sets) > limit else "")
 
 
-def eigen_verdict(report: EigenReport) -> str:
+def eigen_verdict(report: EigenReport, exit_code: bool = True) -> str:
+    """The verdict line of ``cpfkit eigen``, with its exit code unless ``exit_code`` is False."""
     c = report.condition17
     exact = report.exact_verdict
     if not report.globally_reachable:
-        return (f"NOT coordinated: no globally reachable vertex; the {report.sink_components} "
+        text = (f"NOT coordinated: no globally reachable vertex; the {report.sink_components} "
                 f"sink components {sink_sets_text(report)} hear no one outside themselves and "
-                "cannot agree on xi, so Proposition 2 does not apply (exit 1)")
-    if report.coordinated:
+                "cannot agree on xi, so Proposition 2 does not apply")
+    elif report.coordinated:
         how = " (exact certificate)" if exact is not None else ""
-        return f"coordinated: a globally reachable vertex exists and (17) holds{how} (exit 0)"
-    if exact is False and c.holds:
-        return ("NOT coordinated: the exact certificate refutes (17), which holds in floating "
-                "point only within rounding of the boundary (exit 1)")
-    return (f"NOT coordinated: (17) fails, a^2/b = {_fmt(c.lhs)} <= {_fmt(c.rhs)}; use "
-            f"b < {_fmt(c.b_max)} or a > {_fmt(c.a_min)} (exit 1)")
+        text = f"coordinated: a globally reachable vertex exists and (17) holds{how}"
+    elif exact is False and c.holds:
+        text = ("NOT coordinated: the exact certificate refutes (17), which holds in floating "
+                "point only within rounding of the boundary")
+    else:
+        text = (f"NOT coordinated: (17) fails, a^2/b = {_fmt(c.lhs)} <= {_fmt(c.rhs)}; use "
+                f"b < {_fmt(c.b_max)} or a > {_fmt(c.a_min)}")
+    if not exit_code:
+        return text
+    return text + (" (exit 0)" if report.coordinated else " (exit 1)")
 
 
 # --------------------------------------------------------------------------- renderers

@@ -41,9 +41,12 @@ from cpfkit.symbolic.backend import CASADI
 from cpfkit.symbolic.path import Circle
 
 __all__ = [
+    "LOG_FLOOR",
+    "LYAPUNOV_FLOOR",
     "MAX_LEGEND_ROBOTS",
     "OverviewPlot",
     "PlotArtists",
+    "Trajectory",
     "heading_marker",
     "plot_controls",
     "plot_coordination_errors",
@@ -55,6 +58,7 @@ __all__ = [
     "robot_color",
     "xi_unit",
 ]
+
 
 class Trajectory(Protocol):
     """What the figures read from a run.
@@ -74,6 +78,8 @@ class Trajectory(Protocol):
     @property
     def edges(self) -> tuple[tuple[int, int], ...]: ...
     def series(self, name: str) -> np.ndarray: ...
+    def xi_differences(self, pairs: Sequence[tuple[int, int]]
+                       ) -> tuple[list[str], np.ndarray]: ...
     def speed_targets(self) -> np.ndarray: ...
     def lyapunov(self) -> Any: ...
 
@@ -229,12 +235,12 @@ def plot_speeds(result: Trajectory, ax: Axes | None = None) -> PlotArtists:
     targets = result.speed_targets()
     step = _stride(result, result.n)
     for i in range(result.n):
-        color = robot_color(i)
-        (artists[f"robot {i + 1}"],) = ax.plot(result.t[::step], v[::step, i], color=color,
-                                                lw=1.3, label=_label(i))
+        (artists[f"robot {i + 1}"],) = ax.plot(result.t[::step], v[::step, i],
+                                                color=robot_color(i), lw=1.3, label=_label(i))
+    for i in range(result.n):
         artists[f"target {i + 1}"] = ax.axhline(
-            targets[i], color=color, ls="--", lw=0.9,
-            label="target R_i v_L" if i == 0 else None)
+            targets[i], color=robot_color(i), ls="--", lw=0.9,
+            label="targets R_i v_L" if i == 0 else None)
     ax.axhline(0.0, color="0.3", lw=0.6)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("v [m/s]")
@@ -243,6 +249,24 @@ def plot_speeds(result: Trajectory, ax: Axes | None = None) -> PlotArtists:
     ax.grid(True, lw=0.4, alpha=0.5)
     ax.legend(loc="best", fontsize="small")
     return _done(ax, artists)
+
+
+#: Log-scale error plots draw ``|error|`` below this value at it (float64 rounding).
+LOG_FLOOR = 1e-16
+#: The Lyapunov plot draws V and V2 below this value at it.
+LYAPUNOV_FLOOR = 1e-30
+
+
+def _log_floor(values: np.ndarray) -> np.ndarray:
+    return np.maximum(np.abs(values), LOG_FLOOR)
+
+
+def _pair_colors(result: Trajectory) -> dict[frozenset[int], str]:
+    """One colour per pair of robots, the same whether it is drawn as ``xi_1 - xi_j`` or as
+    an edge, in both panels of Fig. 5 (left)."""
+    pairs = {frozenset(p) for p in (*_paper_pairs(result.n), *result.edges)}
+    ordered = sorted(pairs, key=lambda p: sorted(p))
+    return {p: robot_color(k) for k, p in enumerate(ordered)}
 
 
 def _paper_pairs(n: int) -> list[tuple[int, int]]:
@@ -280,7 +304,8 @@ def plot_coordination_errors(result: Trajectory, ax: Axes | None = None, *,
         False: ``xi_1 - xi_j`` for j = 2..n, as in the paper. True:
         ``xi_i - xi_j`` over every edge ``[i, j]`` of the graph.
     log : bool
-        Plot ``|error|`` on a log scale (shows decay to rounding, or growth).
+        Plot ``|error|`` on a log scale (shows decay to rounding, or growth);
+        values below :data:`LOG_FLOOR` are drawn at it.
     tolerance : float, optional
         Draw the settling tolerance as a horizontal line.
 
@@ -290,15 +315,15 @@ def plot_coordination_errors(result: Trajectory, ax: Axes | None = None, *,
         One line per error, named ``"xi_i-xi_j"``.
     """
     ax = _axes(ax)
-    xi = result.series("xi")
     pairs = list(result.edges) if edges else _paper_pairs(result.n)
+    colors = _pair_colors(result)
+    names, values = result.xi_differences(pairs)
     step = _stride(result, len(pairs))
     artists: dict[str, Any] = {}
-    for k, (i, j) in enumerate(pairs):
-        name = f"xi_{i}-xi_{j}"
-        values = xi[::step, i - 1] - xi[::step, j - 1]
-        (artists[name],) = ax.plot(result.t[::step], np.abs(values) if log else values,
-                                   lw=1.2, color=robot_color(k if edges else j - 1),
+    for k, (name, pair) in enumerate(zip(names, pairs, strict=True)):
+        column = values[::step, k]
+        (artists[name],) = ax.plot(result.t[::step], _log_floor(column) if log else column,
+                                   lw=1.2, color=colors[frozenset(pair)],
                                    label=name if k < MAX_LEGEND_ROBOTS else None)
     unit = xi_unit(result)
     what = "xi_i - xi_j over the edges [i, j]" if edges else "xi_1 - xi_j"
@@ -309,7 +334,8 @@ def plot_coordination_errors(result: Trajectory, ax: Axes | None = None, *,
 
 def plot_path_errors(result: Trajectory, ax: Axes | None = None, *, log: bool = False,
                      tolerance: float | None = None) -> PlotArtists:
-    """Fig. 5 (right): the path-following errors y_e,i(t) (``|y_e,i|`` with ``log``).
+    """Fig. 5 (right): the path-following errors y_e,i(t) (``|y_e,i|`` with ``log``, drawn
+    at :data:`LOG_FLOOR` below it).
 
     Artists: ``"robot i"`` and, with ``tolerance``, ``"tolerance"``.
     """
@@ -319,7 +345,8 @@ def plot_path_errors(result: Trajectory, ax: Axes | None = None, *, log: bool = 
     artists: dict[str, Any] = {}
     for i in range(result.n):
         values = y_e[::step, i]
-        (artists[f"robot {i + 1}"],) = ax.plot(result.t[::step], np.abs(values) if log else values,
+        (artists[f"robot {i + 1}"],) = ax.plot(result.t[::step],
+                                                _log_floor(values) if log else values,
                                                 color=robot_color(i), lw=1.2,
                                                 label=_label(i))
     _error_axes(ax, artists, "y_e", "m", log, tolerance)
@@ -339,14 +366,14 @@ def plot_lyapunov(result: Trajectory, ax: Axes | None = None) -> PlotArtists:
 
     (6) makes V2 non-increasing while sign(v) is constant; the crossings of
     v = 0 are drawn as dotted vertical lines, since there sigma jumps and so
-    do V and V2. Values below 1e-30 are drawn at 1e-30. Artists: ``"V i"``,
+    do V and V2. Values below :data:`LYAPUNOV_FLOOR` are drawn at it. Artists: ``"V i"``,
     ``"V2 i"`` and ``"crossing k"``.
     """
     ax = _axes(ax)
     series = result.lyapunov()
     step = _stride(result, 2 * result.n)
     artists: dict[str, Any] = {}
-    floor = 1e-30
+    floor = LYAPUNOV_FLOOR
     for i in range(result.n):
         color = robot_color(i)
         (artists[f"V {i + 1}"],) = ax.plot(result.t[::step],
@@ -362,7 +389,7 @@ def plot_lyapunov(result: Trajectory, ax: Axes | None = None) -> PlotArtists:
     _mark_crossings(ax, result, artists)
     ax.set_yscale("log")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("V, V2 [m^2 + rad^2]")
+    ax.set_ylabel("V [m^2, rad^2], V2 (+ (rad/s)^2)")
     ax.set_title("Lyapunov functions V (5) and V2 = V + (r - phi)^2/2")
     ax.grid(True, lw=0.4, alpha=0.5)
     ax.legend(loc="best", fontsize="small", ncols=2)

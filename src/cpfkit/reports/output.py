@@ -16,11 +16,31 @@ from pathlib import Path
 
 from cpfkit.errors import CpfkitError
 
-__all__ = ["OutputExistsError", "atomic_directory"]
+__all__ = ["OutputError", "OutputExistsError", "atomic_directory"]
 
 
-class OutputExistsError(CpfkitError, FileExistsError):
+class OutputError(CpfkitError, OSError):
+    """The output directory cannot be created where it was asked for."""
+
+
+class OutputExistsError(OutputError, FileExistsError):
     """The output directory is not empty and ``force`` was not given."""
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _missing_parents(path: Path) -> list[Path]:
+    """The ancestors of ``path`` that do not exist yet, nearest first."""
+    missing = []
+    for parent in path.absolute().parents:
+        if parent.exists():
+            break
+        missing.append(parent)
+    return missing
 
 
 @contextmanager
@@ -31,7 +51,8 @@ def atomic_directory(target: str | Path, force: bool = False) -> Iterator[Path]:
     ----------
     target : path
         The output directory. It may be missing or empty; a non-empty one is
-        replaced only with ``force``.
+        replaced only with ``force``. Missing parent directories are created,
+        and removed again if the block fails.
     force : bool
         Replace a non-empty ``target``.
 
@@ -39,6 +60,14 @@ def atomic_directory(target: str | Path, force: bool = False) -> Iterator[Path]:
     ------
     OutputExistsError
         If ``target`` is a file, or a non-empty directory and not ``force``.
+    OutputError
+        If a parent of ``target`` cannot be created (a file is in the way, no
+        permission).
+
+    Notes
+    -----
+    The directory that takes the place of ``target`` gets the permissions of
+    a new directory under the current umask (not the 0700 of a temporary one).
 
     Examples
     --------
@@ -54,12 +83,20 @@ def atomic_directory(target: str | Path, force: bool = False) -> Iterator[Path]:
         raise OutputExistsError(f"--out {str(out)!r} exists and is not a directory")
     if out.is_dir() and any(out.iterdir()) and not force:
         raise OutputExistsError(f"--out {str(out)!r} is not empty; use --force to replace it")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    created = _missing_parents(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    except OSError as exc:
+        _remove_empty(created)
+        raise OutputError(f"--out {str(out)!r} cannot be created: {exc.strerror or exc}") \
+            from None
     try:
         yield tmp
+        os.chmod(tmp, 0o777 & ~_umask())
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_empty(created)
         raise
     old = None
     if out.exists():
@@ -75,3 +112,12 @@ def atomic_directory(target: str | Path, force: bool = False) -> Iterator[Path]:
     finally:
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
+
+
+def _remove_empty(directories: list[Path]) -> None:
+    """Remove the directories this call created, nearest first, while they are empty."""
+    for directory in directories:
+        try:
+            directory.rmdir()
+        except OSError:
+            return

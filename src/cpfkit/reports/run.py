@@ -147,9 +147,10 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
     target = Path(out)
     with atomic_directory(target, force=force) as tmp:
         with ClaimRun(context=VerifyContext(gains=scenario.gains), jobs=jobs) as claims:
-            notify("claims", None, f"checking the claims in {claims.jobs} worker process"
-                                   f"{'es' if claims.jobs > 1 else ''}"
-                   + (" beside the other stages" if claims.jobs > 1 else " at the end"))
+            workers = claims.jobs if claims.in_background else 0
+            notify("claims", None,
+                   f"checking the claims in {workers} worker processes beside the other stages"
+                   if workers else "the claims are checked in this process after the others")
             began = time.perf_counter()
             eigen = eigen_report(scenario.graph, scenario.coordination,
                                  radii=[robot.path.radius for robot in scenario.robots],
@@ -193,11 +194,13 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
         began = time.perf_counter()
         files.update({"report.md": "report.md", "report.html": "report.html",
                       "summary.json": "summary.json"})
+        seconds["total"] = began - start  # so far; summary.json has the final total
         result = RunResult(scenario=scenario, out=target, claims=tuple(results), eigen=eigen,
                            package=package, simulation=simulation, simulation_error=error,
                            files=MappingProxyType(files),
                            captions=MappingProxyType({f.name: f.caption for f in figures}),
-                           stage_seconds=MappingProxyType(dict(seconds)))
+                           stage_seconds=MappingProxyType(dict(seconds)),
+                           claim_workers=workers)
         blocks = report_blocks(result)
         (tmp / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
         (tmp / "report.html").write_text(

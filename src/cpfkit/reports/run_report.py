@@ -39,10 +39,13 @@ from cpfkit.reports.eigen import (
     eigenvalue_rows,
     exact_rows,
     link_failure_rows,
+    sink_sets_text,
     summary_rows,
 )
 from cpfkit.reports.eigen_plot import plot_eigen_report
 from cpfkit.reports.figures import (
+    LOG_FLOOR,
+    LYAPUNOV_FLOOR,
     plot_controls,
     plot_coordination_errors,
     plot_lyapunov,
@@ -52,6 +55,7 @@ from cpfkit.reports.figures import (
     xi_unit,
 )
 from cpfkit.reports.run_result import PACKAGE_DIR, STAGES, RunResult, build_commands
+from cpfkit.reports.trajectory import settling_text
 from cpfkit.simulation.metrics import SETTLING_TOLERANCE
 from cpfkit.simulation.simulate import SimulationResult
 from cpfkit.symbolic.path import Circle
@@ -102,8 +106,9 @@ def run_figures(simulation: SimulationResult | None, eigen: EigenReport,
         out.append(ReportFigure("fig5_coordination", figure,
                                 f"Fig. 5 (left): above, the coordination errors xi_1 - xi_j "
                                 f"[{unit}] as in the paper; below, |xi_i - xi_j| over every "
-                                f"edge [i, j] on a log scale, with the settling tolerance "
-                                f"{tolerance:g}."))
+                                f"edge [i, j] on a log scale (below {LOG_FLOOR:g}, float64 "
+                                f"rounding, drawn at {LOG_FLOOR:g}), with the settling tolerance "
+                                f"{tolerance:g}; one colour per pair of robots."))
         figure, (top, bottom) = _stacked()
         plot_path_errors(simulation, top)
         plot_path_errors(simulation, bottom, log=True, tolerance=tolerance)
@@ -111,13 +116,13 @@ def run_figures(simulation: SimulationResult | None, eigen: EigenReport,
         bottom.set_title("")
         out.append(ReportFigure("fig5_path_errors", figure,
                                 "Fig. 5 (right): above, the path-following errors y_e,i [m]; "
-                                f"below, |y_e,i| on a log scale with the tolerance "
-                                f"{tolerance:g} m."))
+                                f"below, |y_e,i| on a log scale (drawn at {LOG_FLOOR:g} below it) "
+                                f"with the tolerance {tolerance:g} m."))
         out.append(ReportFigure("lyapunov", plot_lyapunov(simulation).figure,
                                 "V_i of (5) (solid) and V2_i = V_i + (r_i - phi_i)^2/2 (dashed), "
-                                "log scale: (6) makes V2 non-increasing while sign(v) is "
-                                "constant; dotted lines mark crossings of v = 0, where sigma "
-                                "jumps."))
+                                f"log scale (values below {LYAPUNOV_FLOOR:g} drawn at it): (6) "
+                                "makes V2 non-increasing while sign(v) is constant; dotted "
+                                "lines mark crossings of v = 0, where sigma jumps."))
         figure, (top, bottom) = _stacked()
         plot_controls(simulation, top, control="F")
         plot_controls(simulation, bottom, control="N")
@@ -230,7 +235,7 @@ def _eigen_blocks(result: RunResult) -> list[Block]:
     rows, hidden = eigenvalue_rows(e)
     blocks: list[Block] = [
         Heading("Coordination (Proposition 2, cpfkit eigen)"),
-        Paragraph(eigen_verdict(e), strong=True),
+        Paragraph(eigen_verdict(e, exit_code=False), strong=True),
         Table(("quantity", "value"), tuple(summary_rows(e))),
         Heading("Eigenvalues", 3),
         Paragraph("mu in sigma(L); lambda_1,2 are the roots of lambda^2 + a lambda + b mu, the "
@@ -266,19 +271,15 @@ def _simulation_blocks(result: RunResult) -> list[Block]:
         return [*blocks, Paragraph(f"The integration diverged: {result.simulation_error}",
                                    strong=True)]
     s = sim.summary()
-    err, settling = s["final_errors"], s["settling"]
-    v = sim.series("v")[-1]
+    err = s["final_errors"]
     blocks.append(Paragraph(
         f"Generated C (backend {s['backend']}), {s['steps']} RK4 steps of {s['dt']:g} s "
-        f"({s['wall_time_s']:.3f} s wall time, the build of the library included)."))
-    blocks.append(Paragraph(
-        (f"Settled at t = {settling['time']:g} s: from then on every error (x_e, y_e, psi_e, "
-         f"eta_i and xi_i - xi_j over the edges) stays below {settling['tolerance']:g}.")
-        if settling["converged"] else
-        (f"Not settled: at t = {s['duration']:g} s some error is not below "
-         f"{settling['tolerance']:g}."), strong=True))
+        f"({s['wall_time_s']:.3f} s wall time, including any build of the C library)."))
+    blocks.append(Paragraph(settling_text(s)[0].upper() + settling_text(s)[1:]
+                            + " (errors: x_e, y_e, psi_e, eta_i and xi_i - xi_j over the edges).",
+                            strong=True))
     rows = tuple((str(i + 1), _e(err["x_e"][i]), _e(err["y_e"][i]), _e(err["psi_e"][i]),
-                  _e(err["eta"][i]), _g(v[i]), _g(s["speed_targets"][i]))
+                  _e(err["eta"][i]), _g(s["final_speeds"][i]), _g(s["speed_targets"][i]))
                  for i in range(sim.n))
     blocks += [Heading("Final errors", 3),
                Table(("robot", "x_e [m]", "y_e [m]", "psi_e [rad]", "eta = v - R v_L [m/s]",
@@ -286,11 +287,19 @@ def _simulation_blocks(result: RunResult) -> list[Block]:
     coordination = tuple((k, _e(x)) for k, x in err["coordination"].items())
     if coordination:
         blocks.append(Table(("edge error", f"final value [{xi_unit(sim)}]"), coordination))
+    spread = (f"Spread of xi over the whole fleet at the end (max xi - min xi): "
+              f"{_e(err['xi_spread'])} {xi_unit(sim)}.")
+    if not result.eigen.globally_reachable:
+        spread += (" The errors over the edges do not see it: the sink components "
+                   f"{sink_sets_text(result.eigen)} hear no one outside themselves, so each "
+                   "agrees within itself and they settle apart.")
+    blocks.append(Paragraph(spread, strong=not result.eigen.globally_reachable))
     crossings = s["speed_crossings"]
     blocks.append(Heading("Crossings of v = 0", 3))
     blocks.append(Paragraph("none: every speed kept its sign, as Proposition 1 assumes" if not
-                            crossings else f"{len(crossings)} crossings (sign(v) changes, so "
-                            "sigma jumps: outside Proposition 1)"))
+                            crossings else f"{len(crossings)} crossing"
+                            f"{'s' if len(crossings) > 1 else ''} (sign(v) changes, so sigma "
+                            "jumps: outside Proposition 1)"))
     if crossings:
         blocks.append(Table(("robot", "t [s]", "direction"),
                             tuple((str(c["robot"]), f"{c['time']:.4f}", c["direction"])
@@ -315,21 +324,24 @@ def _codegen_blocks(result: RunResult) -> list[Block]:
                   f"{PACKAGE_DIR}/; {p.generator}; inputs sha256 {p.input_hash}. The same "
                   "controller code (cpf_gen.c, cpf.c) ran the simulation above. C99, libm only, no "
                   "heap, every exported symbol prefixed cpf_."),
-        Table(("file", "bytes"), tuple((name, str(len(text.encode())))
-                                       for name, text in p.files.items())),
+        Table(("file", "bytes"), tuple((name, str(size)) for name, size in p.file_sizes.items())),
         Paragraph("Build and run it from the output directory:"),
         Code("\n".join(build_commands(PACKAGE_DIR))),
     ]
 
 
 def _stage_blocks(result: RunResult) -> list[Block]:
-    rows = tuple((name, f"{result.stage_seconds[name]:.2f}") for name in STAGES
-                 if name in result.stage_seconds)
+    rows = [(name, f"{result.stage_seconds[name]:.2f}") for name in STAGES
+            if name in result.stage_seconds]
+    if "total" in result.stage_seconds:
+        rows.append(("total, up to this report", f"{result.stage_seconds['total']:.2f}"))
+    how = (f"the claims are checked in {result.claim_workers} worker processes while the other "
+           "stages run, so their time overlaps the others'" if result.claim_workers else
+           "the claims are checked in this process after the other stages")
     return [Heading("Stage times"),
-            Paragraph("Wall time of each stage; the claims are checked in worker processes "
-                      "while the other stages run, so the times overlap. summary.json has "
-                      "the report stage and the total."),
-            Table(("stage", "seconds"), rows)]
+            Paragraph(f"Wall time of each stage [s]; {how}. summary.json adds the time of "
+                      "writing the report and the final total."),
+            Table(("stage", "seconds"), tuple(rows))]
 
 
 def report_blocks(result: RunResult) -> list[Block]:

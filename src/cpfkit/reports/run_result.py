@@ -20,6 +20,7 @@ from cpfkit import __version__
 from cpfkit.codegen.package import CPackage
 from cpfkit.coordination.report import EigenReport
 from cpfkit.reports.eigen import eigen_report_dict, sink_sets_text
+from cpfkit.reports.trajectory import settling_text
 from cpfkit.simulation.scenario import Scenario
 from cpfkit.simulation.simulate import SimulationResult
 from cpfkit.verification.registry import ClaimResult
@@ -68,8 +69,10 @@ class RunResult:
     captions : Mapping[str, str]
         The caption of each figure, by the figure's role.
     stage_seconds : Mapping[str, float]
-        Wall time of each stage of :data:`STAGES`, and ``"total"``. The claims
-        run in worker processes beside the other stages.
+        Wall time of each stage of :data:`STAGES`, and ``"total"``.
+    claim_workers : int
+        Worker processes that checked the claims beside the other stages; 0
+        when they were checked in this process, after the others.
     """
 
     scenario: Scenario
@@ -82,6 +85,7 @@ class RunResult:
     files: Mapping[str, str]
     captions: Mapping[str, str]
     stage_seconds: Mapping[str, float]
+    claim_workers: int = 0
 
     @property
     def failures(self) -> tuple[str, ...]:
@@ -95,7 +99,7 @@ class RunResult:
         if not e.globally_reachable:
             out.append(f"no globally reachable vertex: the sink components {sink_sets_text(e)} "
                        "hear no one outside themselves and cannot agree on xi")
-        if not self.condition17_holds:
+        if not e.condition17_holds:
             out.append(f"(17) fails: a^2/b = {_g(c.lhs)} is not above max Im(mu)^2/Re(mu) = "
                        f"{_g(c.rhs)} (margin {_g(c.lhs - c.rhs)}); b must be below b_max = "
                        f"{_g(c.b_max)} or a above a_min = {_g(c.a_min)}")
@@ -104,7 +108,9 @@ class RunResult:
         else:
             summary = self.simulation.summary()
             settling = summary["settling"]
-            if not settling["converged"]:
+            if not settling["converged"] and settling["time"] is not None:
+                out.append(f"the simulation did not converge: {settling_text(summary)}")
+            elif not settling["converged"]:
                 labels, values = self.simulation.error_signals()
                 worst = int(abs(values[-1]).argmax())
                 out.append(f"the simulation did not settle: at t = {summary['duration']:g} s "
@@ -117,15 +123,6 @@ class RunResult:
                 out.append(f"a speed reached v = 0 (outside Proposition 1): robot {first.robot} "
                            f"at t = {first.time:.4g} s{more}")
         return tuple(out)
-
-    @property
-    def condition17_holds(self) -> bool:
-        """(17) holds: by the exact certificate when it decided the Hurwitz question, else in
-        floating point (the certificate also fails without a globally reachable vertex)."""
-        e = self.eigen
-        if e.globally_reachable and e.exact_verdict is not None:
-            return e.exact_verdict
-        return e.condition17.holds
 
     @property
     def ok(self) -> bool:
@@ -161,7 +158,7 @@ class RunResult:
         json``), ``simulation`` (the ``summary.json`` of ``cpfkit simulate``,
         or None), ``simulation_error``, ``codegen`` (``directory``, ``files``
         with their sizes, ``precision``, ``generator``, ``input_sha256``,
-        ``build``), ``files`` and ``stage_seconds``.
+        ``build``), ``files``, ``stage_seconds`` and ``claim_workers``.
         """
         return {
             "cpfkit": __version__,
@@ -172,14 +169,14 @@ class RunResult:
             "simulation": None if self.simulation is None else self.simulation.summary(),
             "simulation_error": self.simulation_error,
             "codegen": {"directory": PACKAGE_DIR,
-                        "files": {name: len(text.encode()) for name, text
-                                  in self.package.files.items()},
+                        "files": self.package.file_sizes,
                         "precision": self.package.precision,
                         "generator": self.package.generator,
                         "input_sha256": self.package.input_hash,
                         "build": list(build_commands(PACKAGE_DIR))},
             "files": dict(self.files),
             "stage_seconds": dict(self.stage_seconds),
+            "claim_workers": self.claim_workers,
         }
 
     def __repr__(self) -> str:

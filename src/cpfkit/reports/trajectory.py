@@ -16,8 +16,8 @@ import numpy as np
 
 from cpfkit.simulation.simulate import SimulationResult, table_columns
 
-__all__ = ["format_summary", "summary_json", "trajectory_columns", "write_summary_json",
-           "write_trajectory_csv"]
+__all__ = ["format_summary", "settling_text", "summary_json", "trajectory_columns",
+           "write_summary_json", "write_trajectory_csv"]
 
 
 #: Column names of ``trajectory.csv`` for n robots (those of :meth:`SimulationResult.table`).
@@ -46,6 +46,27 @@ def write_summary_json(result: SimulationResult, path: str | Path) -> Path:
     return out
 
 
+def settling_text(summary: dict[str, Any]) -> str:
+    """One line on the settling of a run, from its summary (converged, late, or not settled).
+
+    Examples
+    --------
+    >>> settling_text({"settling": {"tolerance": 1e-3, "time": 32.0, "hold": 20.0,
+    ...                             "converged": True}, "duration": 200.0})
+    'settled at t = 32 s: every error below 0.001 from then on (hold 20 s required)'
+    """
+    s = summary["settling"]
+    if s["converged"]:
+        return (f"settled at t = {s['time']:g} s: every error below {s['tolerance']:g} from "
+                f"then on (hold {s['hold']:g} s required)")
+    if s["time"] is not None:
+        return (f"NOT converged: every error is below {s['tolerance']:g} only from t = "
+                f"{s['time']:g} s, less than the hold of {s['hold']:g} s before the end "
+                f"(t = {summary['duration']:g} s)")
+    return (f"NOT settled: some error is not below {s['tolerance']:g} at the end "
+            f"(t = {summary['duration']:g} s)")
+
+
 def format_summary(summary: dict[str, Any]) -> str:
     """A few human-readable lines of a summary (the JSON has every number)."""
     err = summary["final_errors"]
@@ -54,10 +75,7 @@ def format_summary(summary: dict[str, Any]) -> str:
              f"({summary['wall_time_s']:.3f} s wall time)",
              f"final max |x_e|, |y_e|: {err['max_abs_path_error']:.3e} m; "
              f"max |xi_i - xi_j| over edges: {err['max_abs_coordination_error']:.3e}"]
-    settling = summary["settling"]
-    lines.append(f"settled (every error below {settling['tolerance']:g}) at t = "
-                 f"{settling['time']:g} s" if settling["converged"] else
-                 f"NOT settled: some error is not below {settling['tolerance']:g} at the end")
+    lines.append(settling_text(summary))
     lines.append("peak " + ", ".join(
         f"|{name}| {peak['value']:.3g} (robot {peak['robot']}, t = {peak['time']:g} s)"
         for name in ("F", "N")

@@ -5,7 +5,9 @@ simulation, a replayed run, a campaign): :class:`~cpfkit.simulation.simulate.Sim
 calls them for its summary.
 
 * :func:`settling_time` - the time after which every error stays below a
-  tolerance (:data:`SETTLING_TOLERANCE` by default);
+  tolerance (:data:`SETTLING_TOLERANCE` by default); a run has converged
+  when that time leaves a hold of at least :data:`SETTLING_HOLD_FRACTION` of
+  the horizon;
 * :func:`peak_abs` - the largest magnitude of each column and when it occurs;
 * :func:`lyapunov_series` - V of eq. (5) and the backstepping function
   V2 = V + (r - phi)^2 / 2 along the trajectory, from the same law and the
@@ -22,11 +24,13 @@ from cpfkit.symbolic.functions import GAIN_NAMES, evaluate, law_function
 from cpfkit.symbolic.kinematics import ErrorState
 from cpfkit.symbolic.lyapunov import backstepping_lyapunov, lyapunov
 
-__all__ = ["SETTLING_TOLERANCE", "LyapunovSeries", "Peak", "lyapunov_series", "peak_abs",
-           "settling_time"]
+__all__ = ["SETTLING_HOLD_FRACTION", "SETTLING_TOLERANCE", "LyapunovSeries", "Peak",
+           "has_converged", "lyapunov_series", "peak_abs", "settling_time"]
 
 #: Default tolerance of :func:`settling_time`, in the units of each error (m, rad, m/s, xi).
 SETTLING_TOLERANCE = 1e-3
+#: A run has converged when it settled at least this fraction of its horizon before the end.
+SETTLING_HOLD_FRACTION = 0.1
 
 
 def settling_time(t: np.ndarray, errors: np.ndarray,
@@ -63,6 +67,22 @@ def settling_time(t: np.ndarray, errors: np.ndarray,
     if not above.any():
         return float(t[0])
     return float(t[int(np.flatnonzero(above)[-1]) + 1])
+
+
+def has_converged(t: np.ndarray, settled: float | None,
+                  hold_fraction: float = SETTLING_HOLD_FRACTION) -> bool:
+    """Whether a run that settled at ``settled`` then held for ``hold_fraction`` of its horizon.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 100.0, 101)
+    >>> has_converged(t, 85.0), has_converged(t, 95.0), has_converged(t, None)
+    (True, False, False)
+    """
+    if settled is None:
+        return False
+    horizon = float(t[-1] - t[0])
+    return float(t[-1]) - settled >= hold_fraction * horizon * (1 - 1e-12)
 
 
 @dataclass(frozen=True)

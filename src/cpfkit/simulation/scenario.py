@@ -164,7 +164,7 @@ class Scenario:
 
     def __post_init__(self) -> None:
         robots = tuple(self.robots)
-        for k, robot in enumerate(robots, start=1):
+        for k, robot in enumerate(robots):  # indexed as in scenario files (robots[0] first)
             if not isinstance(robot, Robot):
                 raise ScenarioError(f"robots[{k}] must be a Robot, got {robot!r}")
         object.__setattr__(self, "robots", robots)

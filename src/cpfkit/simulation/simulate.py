@@ -10,6 +10,7 @@ outside the assumption of Proposition 1 (``lim v != 0``).
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -20,18 +21,22 @@ from cpfkit.codegen.robot import CONTROL_NAMES, DIAGNOSTIC_NAMES, STATE_NAMES
 from cpfkit.errors import ScenarioError
 from cpfkit.simulation.backends import Progress, run_c, run_casadi
 from cpfkit.simulation.metrics import (
+    SETTLING_HOLD_FRACTION,
     SETTLING_TOLERANCE,
     LyapunovSeries,
+    has_converged,
     lyapunov_series,
     peak_abs,
     settling_time,
 )
 from cpfkit.simulation.scenario import Scenario
+from cpfkit.symbolic.coordination_law import CoordinationLaw
 
 __all__ = ["BACKENDS", "TABLE_QUANTITIES", "SimulationResult", "SpeedCrossing", "simulate",
            "speed_crossings", "table_columns"]
 
 BACKENDS = ("c", "casadi")
+_LAW = CoordinationLaw()
 #: Column stem of :meth:`SimulationResult.table` -> series of :meth:`SimulationResult.series`.
 TABLE_QUANTITIES = {"x": "x", "y": "y", "psi": "psi", "v": "v", "r": "r", "s": "s", "xi": "xi",
                     "xe": "x_e", "ye": "y_e", "psie": "psi_e", "F": "F", "N": "N"}
@@ -158,13 +163,17 @@ class SimulationResult:
         raise KeyError(f"unknown series {name!r}; one of "
                        f"{', '.join(STATE_NAMES + CONTROL_NAMES + DIAGNOSTIC_NAMES)}")
 
+    def xi_differences(self, pairs: Sequence[tuple[int, int]]) -> tuple[list[str], np.ndarray]:
+        """``xi_i - xi_j`` for each 1-based pair ``(i, j)``: labels and an array (K+1, len)."""
+        xi = self.series("xi")
+        labels = [f"xi_{i}-xi_{j}" for i, j in pairs]
+        values = np.column_stack([xi[:, i - 1] - xi[:, j - 1] for i, j in pairs]) \
+            if pairs else np.zeros((self.t.size, 0))
+        return labels, values
+
     def coordination_errors(self) -> tuple[list[str], np.ndarray]:
         """``xi_i - xi_j`` over every edge ``[i, j]``: labels and an array (K+1, m)."""
-        xi = self.series("xi")
-        labels = [f"xi_{i}-xi_{j}" for i, j in self.edges]
-        values = np.column_stack([xi[:, i - 1] - xi[:, j - 1] for i, j in self.edges]) \
-            if self.edges else np.zeros((self.t.size, 0))
-        return labels, values
+        return self.xi_differences(self.edges)
 
     def error_signals(self) -> tuple[list[str], np.ndarray]:
         """Every error that must vanish: x_e, y_e, psi_e and eta of each robot, then the
@@ -188,25 +197,30 @@ class SimulationResult:
 
     def speed_targets(self) -> np.ndarray:
         """``R_i v_L``, the speed of robot i once the fleet is coordinated (eq. 8)."""
-        return np.array([robot.path.radius for robot in self.scenario.robots]) \
-            * self.scenario.leader_speed
+        radii = np.array([robot.path.radius for robot in self.scenario.robots])
+        return np.asarray(_LAW.target_speed(radii, self.scenario.leader_speed), dtype=float)
 
-    def summary(self, tolerance: float = SETTLING_TOLERANCE) -> dict[str, Any]:
+    def summary(self, tolerance: float = SETTLING_TOLERANCE,
+                hold_fraction: float = SETTLING_HOLD_FRACTION) -> dict[str, Any]:
         """Final errors, settling, actuator peaks, v = 0 crossings and wall time, as plain data.
 
         Keys: ``scenario``, ``backend``, ``robots``, ``dt``, ``duration``,
         ``steps``, ``final_errors`` (``x_e``, ``y_e``, ``psi_e``, ``eta`` per
-        robot, ``coordination`` per edge and the largest of each kind),
-        ``speed_targets`` (``R_i v_L``), ``settling`` (``tolerance``, ``time``
-        or None, ``converged``), ``peaks`` (``F`` and ``N``: per robot the
-        largest ``|value|`` and its ``time``), ``speed_crossings`` and
-        ``wall_time_s``.
+        robot, ``coordination`` per edge, the largest of each kind, and
+        ``xi_spread``, ``max xi - min xi`` over all robots, which the edges
+        alone do not see when no vertex is globally reachable),
+        ``final_speeds`` and ``speed_targets`` (``R_i v_L``), ``settling``
+        (``tolerance``, ``time`` or None, ``hold`` [s] and ``converged``: settled
+        at least ``hold_fraction`` of the horizon before its end), ``peaks``
+        (``F`` and ``N``: per robot the largest ``|value|`` and its ``time``),
+        ``speed_crossings`` and ``wall_time_s``.
         """
         final = {name: [float(x) for x in self.series(name)[-1]]
                  for name in ("x_e", "y_e", "psi_e", "eta")}
         labels, values = self.coordination_errors()
         coordination = {label: float(values[-1, k]) for k, label in enumerate(labels)}
         settled = self.settling_time(tolerance)
+        xi = self.series("xi")[-1]
         peaks = {name: [{"robot": i + 1, "value": p.value, "time": p.time}
                         for i, p in enumerate(peak_abs(self.t, self.series(name)))]
                  for name in ("F", "N")}
@@ -219,10 +233,13 @@ class SimulationResult:
                              "max_abs_heading_error": max(abs(x) for x in final["psi_e"]),
                              "max_abs_speed_error": max(abs(x) for x in final["eta"]),
                              "max_abs_coordination_error": max(
-                                 (abs(v) for v in coordination.values()), default=0.0)},
+                                 (abs(v) for v in coordination.values()), default=0.0),
+                             "xi_spread": float(np.max(xi) - np.min(xi))},
+            "final_speeds": [float(v) for v in self.series("v")[-1]],
             "speed_targets": [float(x) for x in self.speed_targets()],
             "settling": {"tolerance": tolerance, "time": settled,
-                         "converged": settled is not None},
+                         "hold": hold_fraction * float(self.t[-1] - self.t[0]),
+                         "converged": has_converged(self.t, settled, hold_fraction)},
             "peaks": peaks,
             "speed_crossings": [{"robot": c.robot, "time": c.time, "direction": c.direction}
                                 for c in self.crossings],

@@ -64,9 +64,13 @@ class CoordinationLaw:
         """``xi = s / R``: arc length over ``R = ds/dxi`` (Section III; ``xi = s`` on lines)."""
         return s / R
 
+    def target_speed(self, R: Any, v_L: Any) -> Any:
+        """``R v_L``: the speed at which eta of eq. (8) vanishes, that of a coordinated robot."""
+        return R * v_L
+
     def speed_error(self, v: Any, R: Any, v_L: Any, ops: Ops) -> Any:
         """``eta = v - R v_L`` (eq. 8)."""
-        return v - R * v_L
+        return v - self.target_speed(R, v_L)
 
     def laplacian_row(self, xi_i: Any, xi_neighbours: Sequence[Any], ops: Ops) -> Any:
         """``(L xi)_i = sum_{j in J_i} (xi_i - xi_j)``, the sum in eq. (18).

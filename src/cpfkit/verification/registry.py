@@ -246,7 +246,8 @@ class ClaimRun:
         on entry.
     context : VerifyContext, optional
     jobs : int, optional
-        Worker processes (default :func:`default_jobs`, at most one per task).
+        Worker processes (default :func:`default_jobs`, at most one per
+        requested claim).
         A context that cannot be sent to another process (a law defined in a
         test function, say) is checked in this process.
 
@@ -273,8 +274,18 @@ class ClaimRun:
         self._finished: list[float] = []
 
     @property
+    def in_background(self) -> bool:
+        """Whether the claims are being checked in worker processes (after entry)."""
+        return self._pool is not None
+
+    @property
     def seconds(self) -> float | None:
-        """Wall time from entry until the last claim was checked; None before :meth:`results`."""
+        """Wall time of checking the claims; None before :meth:`results`.
+
+        In worker processes it runs from entry to the end of the last task (the
+        claims overlap whatever the caller did meanwhile); in this process, it
+        is the time :meth:`results` spent on them.
+        """
         if self._results is None or not self._finished:
             return None
         return max(self._finished) - self._started
@@ -324,6 +335,7 @@ class ClaimRun:
                 raise ClaimError("ClaimRun.results() is called inside its with block")
             if self._pool is None:
                 context = self._context
+                self._started = time.perf_counter()  # in this process the claims start now
                 done = [r for task in self._tasks for r in _check_group(task, context)]
                 self._finished.append(time.perf_counter())
             else:
@@ -340,11 +352,16 @@ class ClaimRun:
         if pool is None:
             return
         if terminate:
-            # The executor has no public way to stop a task that runs: end its processes.
+            # The executor has no public way to stop a task that runs: end its processes,
+            # then let its manager thread, which waits for them too, see them go; joining
+            # that thread first means every child has been reaped when this returns.
             processes = list(getattr(pool, "_processes", {}).values())
+            manager = getattr(pool, "_executor_manager_thread", None)
             pool.shutdown(wait=False, cancel_futures=True)
             for process in processes:
                 process.terminate()
+            if manager is not None:
+                manager.join()
             for process in processes:
                 process.join()
         pool.shutdown(wait=True)
