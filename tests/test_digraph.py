@@ -268,7 +268,7 @@ def test_json_and_toml_files(tmp_path):
     assert load_graph(j) == load_graph(t) == Digraph.from_edges([[1, 2], [2, 3, "1/2"]], n=4)
     assert load_graph(t).exact_weights[1] == Fraction(1, 2)
     assert load_graph(a).edge_list() == [(1, 2)]
-    assert Digraph.from_file(lap) == Digraph.from_edges(CYCLE)
+    assert load_graph(lap) == Digraph.from_edges(CYCLE)
 
 
 @pytest.mark.parametrize(("name", "content", "message"), [

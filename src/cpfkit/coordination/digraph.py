@@ -17,7 +17,6 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from numbers import Integral
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -344,16 +343,6 @@ are rejected), got -1
         edges = [(i, j) for i, j in graph.edges]
         weights = [graph.edges[i, j].get(weight, 1) for i, j in edges]
         return cls.from_edges(edges, n=n, weights=weights)
-
-    @classmethod
-    def from_file(cls, path: str | Path) -> Digraph:
-        """Load a digraph from a JSON or TOML file.
-
-        See :func:`~cpfkit.coordination.graph_io.load_graph` for the schema.
-        """
-        from cpfkit.coordination.graph_io import load_graph
-
-        return load_graph(path)
 
     # ------------------------------------------------------------------ views
     @property

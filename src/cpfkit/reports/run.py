@@ -207,6 +207,7 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
             render_html(blocks, f"cpfkit run: {scenario.name}", written.images),
             encoding="utf-8")
         seconds["report"] = time.perf_counter() - began
+        seconds.pop("total")  # the final total, listed after the report stage
         seconds["total"] = time.perf_counter() - start
         result = replace(result, stage_seconds=MappingProxyType(dict(seconds)))
         (tmp / "summary.json").write_text(
