@@ -275,7 +275,8 @@ def _simulation_blocks(result: RunResult) -> list[Block]:
     blocks.append(Paragraph(
         f"Generated C (backend {s['backend']}), {s['steps']} RK4 steps of {s['dt']:g} s "
         f"({s['wall_time_s']:.3f} s wall time, including any build of the C library)."))
-    blocks.append(Paragraph(settling_text(s)[0].upper() + settling_text(s)[1:]
+    settled = settling_text(s)
+    blocks.append(Paragraph(settled[0].upper() + settled[1:]
                             + " (errors: x_e, y_e, psi_e, eta_i and xi_i - xi_j over the edges).",
                             strong=True))
     rows = tuple((str(i + 1), _e(err["x_e"][i]), _e(err["y_e"][i]), _e(err["psi_e"][i]),

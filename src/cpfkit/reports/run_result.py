@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +88,7 @@ class RunResult:
     stage_seconds: Mapping[str, float]
     claim_workers: int = 0
 
-    @property
+    @cached_property
     def failures(self) -> tuple[str, ...]:
         """Every condition that does not hold, each named with its numbers; empty when all hold."""
         out = []

@@ -25,7 +25,7 @@ from cpfkit.symbolic.kinematics import ErrorState
 from cpfkit.symbolic.lyapunov import backstepping_lyapunov, lyapunov
 
 __all__ = ["SETTLING_HOLD_FRACTION", "SETTLING_TOLERANCE", "LyapunovSeries", "Peak",
-           "has_converged", "lyapunov_series", "peak_abs", "settling_time"]
+           "has_converged", "lyapunov_series", "peak_abs", "settling_hold", "settling_time"]
 
 #: Default tolerance of :func:`settling_time`, in the units of each error (m, rad, m/s, xi).
 SETTLING_TOLERANCE = 1e-3
@@ -69,6 +69,11 @@ def settling_time(t: np.ndarray, errors: np.ndarray,
     return float(t[int(np.flatnonzero(above)[-1]) + 1])
 
 
+def settling_hold(t: np.ndarray, hold_fraction: float = SETTLING_HOLD_FRACTION) -> float:
+    """The hold [s] that convergence asks for: ``hold_fraction`` of the horizon of ``t``."""
+    return hold_fraction * float(t[-1] - t[0])
+
+
 def has_converged(t: np.ndarray, settled: float | None,
                   hold_fraction: float = SETTLING_HOLD_FRACTION) -> bool:
     """Whether a run that settled at ``settled`` then held for ``hold_fraction`` of its horizon.
@@ -81,8 +86,7 @@ def has_converged(t: np.ndarray, settled: float | None,
     """
     if settled is None:
         return False
-    horizon = float(t[-1] - t[0])
-    return float(t[-1]) - settled >= hold_fraction * horizon * (1 - 1e-12)
+    return float(t[-1]) - settled >= settling_hold(t, hold_fraction) * (1 - 1e-12)
 
 
 @dataclass(frozen=True)

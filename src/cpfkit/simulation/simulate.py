@@ -27,6 +27,7 @@ from cpfkit.simulation.metrics import (
     has_converged,
     lyapunov_series,
     peak_abs,
+    settling_hold,
     settling_time,
 )
 from cpfkit.simulation.scenario import Scenario
@@ -238,7 +239,7 @@ class SimulationResult:
             "final_speeds": [float(v) for v in self.series("v")[-1]],
             "speed_targets": [float(x) for x in self.speed_targets()],
             "settling": {"tolerance": tolerance, "time": settled,
-                         "hold": hold_fraction * float(self.t[-1] - self.t[0]),
+                         "hold": settling_hold(self.t, hold_fraction),
                          "converged": has_converged(self.t, settled, hold_fraction)},
             "peaks": peaks,
             "speed_crossings": [{"robot": c.robot, "time": c.time, "direction": c.direction}
