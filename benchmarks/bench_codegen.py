@@ -38,12 +38,12 @@ from timing import median_time
 
 from cpfkit.codegen.binding import load_library
 from cpfkit.codegen.build import build_library
-from cpfkit.codegen.fleet import FleetData
 from cpfkit.codegen.package import generate_package, library_sources, write_package
-from cpfkit.codegen.robot import robot_functions
 from cpfkit.simulation.backends import casadi_fleet_rate
 from cpfkit.simulation.scenario import default_scenario
 from cpfkit.simulation.simulate import simulate
+from cpfkit.symbolic.fleet import FleetData
+from cpfkit.symbolic.robot import robot_functions
 
 HERE = Path(__file__).resolve().parent
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]

@@ -30,7 +30,8 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 from timing import median_time
 
-from cpfkit.coordination import Digraph, eigen_report
+from cpfkit.coordination import eigen_report
+from cpfkit.graph import Digraph
 from cpfkit.reports.eigen import format_eigen_report
 
 

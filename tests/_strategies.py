@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from hypothesis import strategies as st
 
-from cpfkit.coordination.digraph import Digraph
+from cpfkit.graph.digraph import Digraph
 
 __all__ = ["digraphs", "float_digraphs", "gains", "reachable_digraphs", "relabelled"]
 

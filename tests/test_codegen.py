@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from cpfkit import __version__
-from cpfkit.codegen.fleet import FleetData
 from cpfkit.codegen.package import (
     _floatify,
     _mark_parameters_used,
@@ -19,7 +18,11 @@ from cpfkit.codegen.package import (
     library_sources,
     write_package,
 )
-from cpfkit.codegen.robot import (
+from cpfkit.errors import CodegenError, ScenarioError
+from cpfkit.simulation.scenario import default_scenario
+from cpfkit.symbolic.fleet import FleetData
+from cpfkit.symbolic.path import Circle, Line
+from cpfkit.symbolic.robot import (
     CONTROL_NAMES,
     DIAGNOSTIC_NAMES,
     INPUT_NAMES,
@@ -27,9 +30,6 @@ from cpfkit.codegen.robot import (
     rk4_step,
     robot_functions,
 )
-from cpfkit.errors import CodegenError, ScenarioError
-from cpfkit.simulation.scenario import default_scenario
-from cpfkit.symbolic.path import Circle, Line
 
 
 @pytest.fixture(scope="module")

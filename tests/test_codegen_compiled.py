@@ -21,8 +21,8 @@ import pytest
 from cpfkit.codegen.binding import load_library
 from cpfkit.codegen.build import build_library
 from cpfkit.codegen.package import library_sources, write_package
-from cpfkit.codegen.robot import robot_functions
 from cpfkit.symbolic.functions import controller_function, evaluate
+from cpfkit.symbolic.robot import robot_functions
 
 #: Bound on ``rel`` of the float build's controller, RHS and xi (measured max 3.1e-4,
 #: 99 % quantile 1.1e-5 on the inputs below).

@@ -9,10 +9,9 @@ import pytest
 import sympy as sp
 
 from cpfkit.coordination.closed_loop import _eq20, _NumPy, _SymPy, closed_loop_matrix
-from cpfkit.coordination.digraph import Digraph
-from cpfkit.coordination.law import coordination_input_decentralized
-from cpfkit.coordination.reachability import strong_components
-from cpfkit.symbolic.coordination_law import CoordinationLaw
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.reachability import strong_components
+from cpfkit.symbolic.coordination_law import CoordinationLaw, coordination_input_decentralized
 from cpfkit.verification import coordination
 from cpfkit.verification.registry import CLAIMS, VerifyContext, run_claims
 

@@ -13,6 +13,7 @@ import sympy as sp
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from cpfkit.coordination.analysis import eigen_report, matched_deviation
 from cpfkit.coordination.certificate import (
     EXACT_MAX_VEHICLES,
     ExactCertificate,
@@ -26,8 +27,6 @@ from cpfkit.coordination.closed_loop import (
     closed_loop_matrix,
     closed_loop_matrix_symbolic,
     closed_loop_statespace,
-    parse_radii,
-    path_radii,
     quadratic_roots,
 )
 from cpfkit.coordination.condition17 import (
@@ -40,10 +39,10 @@ from cpfkit.coordination.condition17 import (
     tightness,
 )
 from cpfkit.coordination.decomposition import decomposition, exact_decomposition
-from cpfkit.coordination.digraph import Digraph
 from cpfkit.coordination.gains import CoordinationGains
-from cpfkit.coordination.report import eigen_report, matched_deviation
+from cpfkit.coordination.radii import parse_radii, path_radii
 from cpfkit.errors import GainsError, ScenarioError
+from cpfkit.graph.digraph import Digraph
 from tests._strategies import digraphs, gains, reachable_digraphs
 
 CYCLE = Digraph.from_edges([[1, 2], [2, 3], [3, 1]])

@@ -8,6 +8,7 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 
+from cpfkit.coordination.analysis import matched_deviation
 from cpfkit.coordination.decomposition import (
     DENSE_MAX_VEHICLES,
     decomposition,
@@ -15,17 +16,16 @@ from cpfkit.coordination.decomposition import (
     exact_identities,
     identity_residuals,
 )
-from cpfkit.coordination.digraph import Digraph
-from cpfkit.coordination.reachability import (
+from cpfkit.errors import GraphError
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.reachability import (
     globally_reachable_vertices,
     has_globally_reachable_vertex,
     lin_lemma_check,
     strong_components,
     zero_eigenvalue_multiplicity,
 )
-from cpfkit.coordination.report import matched_deviation
-from cpfkit.coordination.spectrum import dense_block_spectrum, laplacian_spectrum
-from cpfkit.errors import GraphError
+from cpfkit.graph.spectrum import dense_block_spectrum, laplacian_spectrum
 from tests._strategies import digraphs, float_digraphs, reachable_digraphs, relabelled
 
 

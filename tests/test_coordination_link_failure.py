@@ -7,10 +7,10 @@ import math
 import pytest
 from hypothesis import given, settings
 
-from cpfkit.coordination.digraph import Digraph
+from cpfkit.coordination.analysis import eigen_report
 from cpfkit.coordination.link_failure import link_failures
-from cpfkit.coordination.reachability import has_globally_reachable_vertex
-from cpfkit.coordination.report import eigen_report
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.reachability import has_globally_reachable_vertex
 from tests._strategies import digraphs, float_digraphs, gains
 
 

@@ -12,15 +12,15 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 
-from cpfkit.coordination.digraph import Digraph
-from cpfkit.coordination.graph_io import (
+from cpfkit.errors import CpfkitError, GraphError
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.io import (
     graph_document,
     graph_from_document,
     load_graph,
     parse_edges,
     parse_laplacian,
 )
-from cpfkit.errors import CpfkitError, GraphError
 from tests._strategies import digraphs, float_digraphs, relabelled
 
 CYCLE = [[1, 2], [2, 3], [3, 1]]

@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from cpfkit.coordination import Digraph, eigen_report, parse_laplacian
-from cpfkit.coordination.report import DENSE_CHECK_MAX_VEHICLES, matched_deviation
+from cpfkit.coordination import eigen_report
+from cpfkit.coordination.analysis import DENSE_CHECK_MAX_VEHICLES, matched_deviation
 from cpfkit.errors import CpfkitError
+from cpfkit.graph import Digraph, parse_laplacian
 from cpfkit.reports.eigen import eigen_report_dict, format_eigen_report
 from cpfkit.reports.eigen_plot import b_sweep_values, plot_eigen_report
 from tests._strategies import digraphs, gains, relabelled
@@ -195,7 +196,7 @@ def test_unknown_format_is_rejected(paper_report):
     ("1:2,2:3,3:1", 1, 3, "(17) fails, a^2/b = 0.333333 <= 0.5; use b < 2 or a > 1.22474"),
 ])
 def test_failing_verdicts(edges, a, b, verdict):
-    from cpfkit.coordination import parse_edges
+    from cpfkit.graph import parse_edges
 
     r = eigen_report(parse_edges(edges), a, b)
     assert not r.coordinated
@@ -208,7 +209,7 @@ def test_failing_verdicts(edges, a, b, verdict):
     ("1:2,1:3", 2, 1, "spectral abscissa max Re(lambda) 0 (not asymptotically stable: no decay)"),
 ])
 def test_the_abscissa_says_growth_or_no_decay(edges, a, b, text):
-    from cpfkit.coordination import parse_edges
+    from cpfkit.graph import parse_edges
 
     assert text in _squeeze(format_eigen_report(eigen_report(parse_edges(edges), a, b)))
 

@@ -23,7 +23,7 @@ from PIL import Image
 
 from cpfkit.cli.main import main
 from cpfkit.codegen.package import generate_package, library_sources
-from cpfkit.coordination.report import eigen_report
+from cpfkit.coordination.analysis import eigen_report
 from cpfkit.errors import CodegenError
 from cpfkit.reports import run as run_module
 from cpfkit.reports.eigen import eigenvalue_rows, summary_rows

@@ -104,10 +104,10 @@ def _write_figure(figure: object, path: Path, force: bool) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit eigen`` and return its exit code."""
-    from cpfkit.coordination.closed_loop import parse_radii
+    from cpfkit.coordination.analysis import eigen_report
     from cpfkit.coordination.gains import CoordinationGains
-    from cpfkit.coordination.graph_io import load_graph, parse_edges, parse_laplacian
-    from cpfkit.coordination.report import eigen_report
+    from cpfkit.coordination.radii import parse_radii
+    from cpfkit.graph.io import load_graph, parse_edges, parse_laplacian
     from cpfkit.reports.eigen import format_eigen_report
 
     plot = _plot_target(args.plot, args.force) if args.plot else None

@@ -9,8 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from cpfkit.codegen.fleet import FleetData
-from cpfkit.codegen.robot import (
+from cpfkit.errors import CodegenError
+from cpfkit.symbolic.fleet import FleetData
+from cpfkit.symbolic.robot import (
     CONTROL_NAMES,
     DIAGNOSTIC_NAMES,
     GAIN_NAMES,
@@ -18,7 +19,6 @@ from cpfkit.codegen.robot import (
     PATH_NAMES,
     STATE_NAMES,
 )
-from cpfkit.errors import CodegenError
 
 __all__ = ["CLibrary", "load_library"]
 

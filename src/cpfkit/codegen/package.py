@@ -30,9 +30,9 @@ from typing import Any, Literal
 import casadi as ca
 
 from cpfkit import __version__
-from cpfkit.codegen.fleet import FleetData
-from cpfkit.codegen.robot import robot_functions
 from cpfkit.errors import CodegenError
+from cpfkit.symbolic.fleet import FleetData
+from cpfkit.symbolic.robot import robot_functions
 
 __all__ = ["PRECISIONS", "CPackage", "generate_package", "library_sources", "write_package"]
 

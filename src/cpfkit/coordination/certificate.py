@@ -49,11 +49,12 @@ from typing import Any
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from cpfkit.coordination.closed_loop import closed_loop_matrix_exact, path_radii
+from cpfkit.coordination.closed_loop import closed_loop_matrix_exact
 from cpfkit.coordination.condition17 import condition17_from_rhs
 from cpfkit.coordination.decomposition import exact_decomposition, exact_identities
-from cpfkit.coordination.digraph import Digraph
 from cpfkit.coordination.gains import CoordinationGains
+from cpfkit.coordination.radii import path_radii
+from cpfkit.graph.digraph import Digraph
 
 __all__ = [
     "DIRECT_BIT_LIMIT",

@@ -22,9 +22,8 @@ import numpy as np
 import sympy as sp
 
 from cpfkit.coordination.decomposition import Decomposition, ExactDecomposition
-from cpfkit.coordination.gains import exact_number, parse_number
-from cpfkit.coordination.spectrum import sort_eigenvalues
-from cpfkit.errors import ScenarioError
+from cpfkit.coordination.radii import path_radii
+from cpfkit.graph.spectrum import sort_eigenvalues
 
 __all__ = [
     "closed_loop_eigenvalues",
@@ -33,50 +32,9 @@ __all__ = [
     "closed_loop_matrix_symbolic",
     "closed_loop_statespace",
     "is_hurwitz",
-    "parse_radii",
-    "path_radii",
     "quadratic_roots",
     "spectral_abscissa",
 ]
-
-
-def path_radii(radii: Sequence[Any] | None, n: int) -> tuple[Fraction, ...]:
-    """Validate the path radii ``R_i`` (default all 1) as exact positive rationals.
-
-    Examples
-    --------
-    >>> path_radii([2, 3.5], 2)
-    (Fraction(2, 1), Fraction(7, 2))
-    >>> path_radii([2, 0], 2)
-    Traceback (most recent call last):
-    ...
-    cpfkit.errors.ScenarioError: radii[2] must be > 0 (R_i = ds_i/dxi_i), got 0
-    """
-    if radii is None:
-        return tuple(Fraction(1) for _ in range(n))
-    values = list(radii)
-    if len(values) != n:
-        raise ScenarioError(f"radii must give one radius per vehicle ({n}), got {len(values)}")
-    out = []
-    for k, r in enumerate(values, start=1):
-        exact = exact_number(f"radii[{k}]", r, ScenarioError)
-        if exact <= 0 or not np.isfinite(float(exact)) or float(exact) == 0.0:
-            raise ScenarioError(f"radii[{k}] must be > 0 (R_i = ds_i/dxi_i), got {r!r}")
-        out.append(exact)
-    return tuple(out)
-
-
-def parse_radii(text: str, n: int) -> tuple[Fraction, ...]:
-    """Parse ``"2,3,4"`` into exact radii for ``n`` vehicles.
-
-    Examples
-    --------
-    >>> parse_radii("2, 3, 4", 3)
-    (Fraction(2, 1), Fraction(3, 1), Fraction(4, 1))
-    """
-    items = [t for t in text.split(",")]
-    return path_radii([parse_number(f"radii[{k}]", t, ScenarioError)
-                       for k, t in enumerate(items, start=1)], n)
 
 
 def _eq20(a: Any, b: Any, C: Any, C_inv: Any, F1: Any, F2: Any, L11: Any, lib: Any) -> Any:
@@ -110,7 +68,7 @@ def closed_loop_matrix(d: Decomposition, a: float, b: float,
 
     Examples
     --------
-    >>> from cpfkit.coordination.digraph import Digraph
+    >>> from cpfkit.graph.digraph import Digraph
     >>> from cpfkit.coordination.decomposition import decomposition
     >>> d = decomposition(Digraph.from_edges([[1, 2]]))
     >>> closed_loop_matrix(d, 2.0, 1.0, [1, 2]) + 0.0
@@ -128,7 +86,7 @@ def closed_loop_matrix_symbolic(d: ExactDecomposition, a: Any = None, b: Any = N
 
     Examples
     --------
-    >>> from cpfkit.coordination.digraph import Digraph
+    >>> from cpfkit.graph.digraph import Digraph
     >>> from cpfkit.coordination.decomposition import exact_decomposition
     >>> closed_loop_matrix_symbolic(exact_decomposition(Digraph.from_edges([[1, 2]])))
     Matrix([
@@ -217,7 +175,7 @@ def closed_loop_statespace(d: Decomposition, a: float, b: float,
 
     Examples
     --------
-    >>> from cpfkit.coordination.digraph import Digraph
+    >>> from cpfkit.graph.digraph import Digraph
     >>> from cpfkit.coordination.decomposition import decomposition
     >>> sys = closed_loop_statespace(decomposition(Digraph.from_edges([[1, 2], [2, 1]])), 2, 1)
     >>> sys.nstates, sys.ninputs, sys.noutputs

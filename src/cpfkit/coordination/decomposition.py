@@ -27,9 +27,9 @@ import scipy.linalg
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from cpfkit.coordination.digraph import Digraph
-from cpfkit.coordination.spectrum import block_matrix, block_structure
 from cpfkit.errors import GraphError
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.spectrum import block_matrix, block_structure
 
 __all__ = [
     "DENSE_MAX_VEHICLES",

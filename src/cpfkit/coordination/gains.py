@@ -2,70 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from decimal import Decimal, InvalidOperation
+from decimal import Decimal
 from fractions import Fraction
-from numbers import Rational, Real
 
-from cpfkit._validate import positive_finite
-from cpfkit.errors import CpfkitError, GainsError
+from cpfkit._validate import exact_number, parse_number, positive_finite
+from cpfkit.errors import GainsError
 
-__all__ = ["CoordinationGains", "exact_number", "parse_number"]
-
-
-def exact_number(name: str, value: object, error: type[CpfkitError]) -> Fraction:
-    """Return ``value`` as an exact :class:`~fractions.Fraction`, or raise ``error``.
-
-    Integers, fractions and decimals are kept exactly; a float becomes the
-    exact binary rational it stores (``0.5 -> 1/2``, ``0.1 -> 3602879701896397/2**55``).
-    Non-finite and non-numeric values raise ``error`` with a message naming ``name``.
-
-    Examples
-    --------
-    >>> exact_number("a", Decimal("0.1"), GainsError)
-    Fraction(1, 10)
-    >>> exact_number("a", float("nan"), GainsError)
-    Traceback (most recent call last):
-    ...
-    cpfkit.errors.GainsError: a must be finite, got nan
-    """
-    if isinstance(value, bool) or not isinstance(value, Real | Decimal):
-        raise error(f"{name} must be a finite real number, got {value!r}")
-    if isinstance(value, Rational):
-        return Fraction(int(value.numerator), int(value.denominator))
-    if isinstance(value, Decimal):
-        if not value.is_finite():
-            raise error(f"{name} must be finite, got {value}")
-        return Fraction(value)
-    as_float = float(value)
-    if not math.isfinite(as_float):
-        raise error(f"{name} must be finite, got {value!r}")
-    return Fraction(as_float)
-
-
-def parse_number(name: str, text: str, error: type[CpfkitError]) -> Fraction:
-    """Parse a decimal or ``p/q`` string into an exact :class:`~fractions.Fraction`.
-
-    Examples
-    --------
-    >>> parse_number("b", "0.25", GainsError), parse_number("b", "1/3", GainsError)
-    (Fraction(1, 4), Fraction(1, 3))
-    >>> parse_number("b", "x", GainsError)
-    Traceback (most recent call last):
-    ...
-    cpfkit.errors.GainsError: b must be a finite real number, got 'x'
-    """
-    stripped = text.strip()
-    if "/" not in stripped:
-        try:
-            return exact_number(name, Decimal(stripped), error)
-        except InvalidOperation:
-            raise error(f"{name} must be a finite real number, got {text!r}") from None
-    try:
-        return Fraction(stripped)
-    except (ValueError, ZeroDivisionError):
-        raise error(f"{name} must be a finite real number, got {text!r}") from None
+__all__ = ["CoordinationGains"]
 
 
 def _show(value: object) -> str:

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpfkit.coordination.condition17 import condition17_from_rhs, im2_over_re
-from cpfkit.coordination.digraph import Digraph
-from cpfkit.coordination.spectrum import (
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.spectrum import (
     LaplacianSpectrum,
     block_matrix,
     dense_block_spectrum,

@@ -1,4 +1,4 @@
-"""Text, JSON and Markdown views of an :class:`~cpfkit.coordination.report.EigenReport`.
+"""Text, JSON and Markdown views of an :class:`~cpfkit.coordination.analysis.EigenReport`.
 
 The three formats show the same rows. JSON holds full precision; infinity is
 the string ``"inf"`` and there is never a NaN. Text and Markdown round to six
@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
+from cpfkit.coordination.analysis import DENSE_CHECK_MAX_VEHICLES, EigenReport
 from cpfkit.coordination.certificate import (
     DIRECT_MAX_VEHICLES,
     ROUTH_BIT_LIMIT,
     SPECTRUM_MAX_VEHICLES,
 )
 from cpfkit.coordination.condition17 import im2_over_re
-from cpfkit.coordination.report import DENSE_CHECK_MAX_VEHICLES, EigenReport
 from cpfkit.errors import CpfkitError
 
 __all__ = ["DENSE_LAPLACIAN_MAX", "EIGENVALUE_HEADER", "LINK_FAILURE_HEADER", "eigen_report_dict",
@@ -317,7 +317,8 @@ def sink_sets_text(report: EigenReport, limit: int = 8) -> str:
 
     Examples
     --------
-    >>> from cpfkit.coordination import Digraph, eigen_report
+    >>> from cpfkit.coordination import eigen_report
+    >>> from cpfkit.graph import Digraph
     >>> sink_sets_text(eigen_report(Digraph.from_edges([[1, 2], [2, 1], [3, 4], [4, 3]]), 2, 1))
     '{1, 2}, {3, 4}'
     """
@@ -437,7 +438,8 @@ def format_eigen_report(report: EigenReport, fmt: str = "text") -> str:
 
     Examples
     --------
-    >>> from cpfkit.coordination import Digraph, eigen_report
+    >>> from cpfkit.coordination import eigen_report
+    >>> from cpfkit.graph import Digraph
     >>> r = eigen_report(Digraph.from_edges([[1, 2], [2, 1]]), 2, 1)
     >>> json.loads(format_eigen_report(r, "json"))["b_max"]
     'inf'

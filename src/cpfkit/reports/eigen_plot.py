@@ -25,7 +25,7 @@ __all__ = ["EigenData", "EigenPlot", "b_sweep_values", "plot_eigen_report"]
 class EigenData(Protocol):
     """What the plot reads from an eigen report.
 
-    :class:`~cpfkit.coordination.report.EigenReport` is one; the plot depends
+    :class:`~cpfkit.coordination.analysis.EigenReport` is one; the plot depends
     on this interface only.
     """
 
@@ -106,7 +106,8 @@ def plot_eigen_report(report: EigenData, num: int = 200,
 
     Examples
     --------
-    >>> from cpfkit.coordination import Digraph, eigen_report
+    >>> from cpfkit.coordination import eigen_report
+    >>> from cpfkit.graph import Digraph
     >>> p = plot_eigen_report(eigen_report(Digraph.from_edges([[1, 2], [2, 3], [3, 1]]), 2, 1))
     >>> p.laplacian.get_offsets().shape, float(p.b_max.get_xdata()[0])
     ((3, 2), 8.0)

@@ -26,7 +26,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 from cpfkit.codegen.package import generate_package, write_package
-from cpfkit.coordination.report import EigenReport, eigen_report
+from cpfkit.coordination.analysis import EigenReport, eigen_report
 from cpfkit.errors import CpfkitError
 from cpfkit.reports.animation import write_animation
 from cpfkit.reports.document import render_html, render_markdown

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from cpfkit.coordination.report import EigenReport
+from cpfkit.coordination.analysis import EigenReport
 from cpfkit.reports.document import (
     IMAGE_TYPES,
     Block,

@@ -19,7 +19,7 @@ from typing import Any
 
 from cpfkit import __version__
 from cpfkit.codegen.package import CPackage
-from cpfkit.coordination.report import EigenReport
+from cpfkit.coordination.analysis import EigenReport
 from cpfkit.reports.eigen import eigen_report_dict, sink_sets_text
 from cpfkit.reports.trajectory import settling_text
 from cpfkit.simulation.scenario import Scenario

@@ -1,10 +1,10 @@
 """The two fixed-step RK4 integrators of a fleet: generated C, and CasADi (the reference).
 
-Both integrate the same per-robot Functions of :mod:`cpfkit.codegen.robot`
+Both integrate the same per-robot Functions of :mod:`cpfkit.symbolic.robot`
 with classical RK4, evaluating each stage for all robots before the next, so
 that every robot sees its neighbours' xi at the same stage. The C backend runs
 the fleet driver of ``cpf.c`` through ctypes; the CasADi backend builds one
-fleet step from ``rhs.map(n)`` and :func:`~cpfkit.codegen.robot.rk4_step` and
+fleet step from ``rhs.map(n)`` and :func:`~cpfkit.symbolic.robot.rk4_step` and
 runs it with ``mapaccum``.
 """
 
@@ -18,11 +18,11 @@ import numpy as np
 
 from cpfkit.codegen.binding import load_library
 from cpfkit.codegen.build import build_library
-from cpfkit.codegen.fleet import FleetData
-from cpfkit.codegen.robot import rk4_step, robot_functions
 from cpfkit.errors import CpfkitError
 from cpfkit.symbolic.backend import CASADI
 from cpfkit.symbolic.coordination_law import CoordinationLaw
+from cpfkit.symbolic.fleet import FleetData
+from cpfkit.symbolic.robot import rk4_step, robot_functions
 
 __all__ = ["CHUNK", "DivergenceError", "Progress", "casadi_fleet_rate", "casadi_fleet_step",
            "laplacian_rows", "run_c", "run_casadi"]

@@ -43,13 +43,13 @@ from pathlib import Path
 from typing import Any
 
 from cpfkit._validate import finite_real, positive_finite
-from cpfkit.codegen.fleet import FleetData
-from cpfkit.codegen.robot import path_vector
-from cpfkit.coordination.digraph import Digraph
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.errors import CpfkitError, ScenarioError
+from cpfkit.graph.digraph import Digraph
+from cpfkit.symbolic.fleet import FleetData
 from cpfkit.symbolic.gains import Gains
 from cpfkit.symbolic.path import Circle, Line
+from cpfkit.symbolic.robot import path_vector
 
 __all__ = ["MAX_STEPS", "Robot", "Scenario", "default_scenario", "load_scenario",
            "parse_scenario"]

@@ -17,7 +17,6 @@ from typing import Any, Literal
 
 import numpy as np
 
-from cpfkit.codegen.robot import CONTROL_NAMES, DIAGNOSTIC_NAMES, STATE_NAMES
 from cpfkit.errors import ScenarioError
 from cpfkit.simulation.backends import Progress, run_c, run_casadi
 from cpfkit.simulation.metrics import (
@@ -32,6 +31,7 @@ from cpfkit.simulation.metrics import (
 )
 from cpfkit.simulation.scenario import Scenario
 from cpfkit.symbolic.coordination_law import CoordinationLaw
+from cpfkit.symbolic.robot import CONTROL_NAMES, DIAGNOSTIC_NAMES, STATE_NAMES
 
 __all__ = ["BACKENDS", "TABLE_QUANTITIES", "SimulationResult", "SpeedCrossing", "simulate",
            "speed_crossings", "table_columns"]

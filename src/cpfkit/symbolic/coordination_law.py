@@ -1,4 +1,5 @@
-"""The coordination law of Proposition 2 for one vehicle: xi, eta (8), u (18) and F (9).
+"""The coordination law of Proposition 2: xi, eta (8), u (18) and F (9) for one vehicle,
+and the fleet's inputs in matrix form (16) and decentralized form (18).
 
 Each term is one method of :class:`CoordinationLaw`. They use only ``+ - * /``,
 so the same definition yields exact sympy expressions and CasADi SX graphs;
@@ -10,6 +11,12 @@ Conventions (``CONVENTIONS.md``): an edge ``[i, j]`` means vehicle i receives
 ``xi_j`` (j is in J_i), and ``(L xi)_i = sum_{j in J_i} (xi_i - xi_j)``. The
 leader speed ``v_L`` is the rate of ``xi``; ``R = ds/dxi`` is constant (the
 paper's Note before Proposition 2: lines and nested circles).
+
+:func:`coordination_input_matrix` and :func:`coordination_input_decentralized`
+are written for sympy, so claim C1 can prove them equal for symbolic gains,
+radii, speeds, path parameters and edge weights. The decentralized form is
+assembled from the per-vehicle :class:`CoordinationLaw` (the one simulated and
+compiled to C); the matrix form is eq. (16) as printed.
 """
 
 from __future__ import annotations
@@ -18,9 +25,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from cpfkit.symbolic.backend import Ops
+import sympy as sp
 
-__all__ = ["CoordinationLaw", "CoordinationTerms"]
+from cpfkit.symbolic.backend import SYMPY, Ops
+
+__all__ = [
+    "CoordinationLaw",
+    "CoordinationTerms",
+    "coordination_input_decentralized",
+    "coordination_input_matrix",
+]
 
 
 @dataclass(frozen=True)
@@ -120,3 +134,57 @@ class CoordinationLaw:
         eta = self.speed_error(v, R, v_L, ops)
         u = self.coordination_input(eta, R, laplacian_row, a, b, ops)
         return CoordinationTerms(xi=xi, eta=eta, u=u, F=self.force(u, R, v_L_dot, ops))
+
+
+def coordination_input_matrix(L: sp.Matrix, a: Any, b: Any, radii: Sequence[Any],
+                              eta: Sequence[Any], xi: Sequence[Any]) -> sp.Matrix:
+    """``u = -A eta - B C^-1 L xi`` (eq. 16); ``A = a I``, ``B = b I``, ``C = diag(1/R_i)`` (11).
+
+    Examples
+    --------
+    >>> a, b, R1, R2, e1, e2, x1, x2 = sp.symbols("a b R1 R2 eta1 eta2 xi1 xi2")
+    >>> u = coordination_input_matrix(sp.Matrix([[1, -1], [0, 0]]), a, b, [R1, R2], [e1, e2],
+    ...                               [x1, x2])
+    >>> u[0], u[1]
+    (-R1*b*xi1 + R1*b*xi2 - a*eta1, -a*eta2)
+    """
+    n = L.shape[0]
+    A = a * sp.eye(n)
+    B = b * sp.eye(n)
+    C = sp.diag(*[1 / r for r in radii])
+    return -A * sp.Matrix(eta) - B * C.inv() * L * sp.Matrix(xi)
+
+
+def coordination_input_decentralized(n: int, edges: Sequence[tuple[int, int]],
+                                     weights: Sequence[Any], a: Any, b: Any,
+                                     radii: Sequence[Any], eta: Sequence[Any],
+                                     xi: Sequence[Any],
+                                     law: CoordinationLaw | None = None) -> sp.Matrix:
+    """``u_i = -a eta_i - b R_i sum_{j in J_i} w_ij (xi_i - xi_j)`` (eq. 18), all vehicles.
+
+    Built from the per-vehicle law that the simulation and the generated C code
+    use (:class:`CoordinationLaw`), so claim
+    C1 checks that code. ``edges`` are 1-based ``(i, j)``: j is in J_i
+    (vehicle i receives xi_j). With unit weights the sum is the law's own
+    ``laplacian_row``; a weight ``w_ij`` scales the term of the link ``(i, j)``.
+
+    Examples
+    --------
+    >>> a, b, R1, R2, e1, e2, x1, x2 = sp.symbols("a b R1 R2 eta1 eta2 xi1 xi2")
+    >>> u = coordination_input_decentralized(2, [(1, 2)], [1], a, b, [R1, R2], [e1, e2], [x1, x2])
+    >>> u[0], u[1]
+    (-R1*b*(xi1 - xi2) - a*eta1, -a*eta2)
+    """
+    law = law or CoordinationLaw()
+    neighbours: list[list[tuple[int, Any]]] = [[] for _ in range(n)]
+    for (i, j), w in zip(edges, weights, strict=True):
+        neighbours[i - 1].append((j - 1, w))
+    u = []
+    for i in range(n):
+        if all(w == 1 for _, w in neighbours[i]):
+            row = law.laplacian_row(xi[i], [xi[j] for j, _ in neighbours[i]], SYMPY)
+        else:
+            row = sum((w * law.laplacian_row(xi[i], [xi[j]], SYMPY) for j, w in neighbours[i]),
+                      sp.Integer(0))
+        u.append(law.coordination_input(eta[i], radii[i], row, a, b, SYMPY))
+    return sp.Matrix(u)

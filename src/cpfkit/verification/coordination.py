@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from cpfkit.coordination.analysis import matched_deviation
 from cpfkit.coordination.closed_loop import (
     closed_loop_eigenvalues,
     closed_loop_matrix,
@@ -30,15 +31,17 @@ from cpfkit.coordination.closed_loop import (
 )
 from cpfkit.coordination.condition17 import condition17_margin, derive_root_condition
 from cpfkit.coordination.decomposition import decomposition, exact_decomposition
-from cpfkit.coordination.digraph import Digraph, laplacian_from_weighted_edges
-from cpfkit.coordination.law import coordination_input_decentralized, coordination_input_matrix
-from cpfkit.coordination.reachability import (
+from cpfkit.graph.digraph import Digraph, laplacian_from_weighted_edges
+from cpfkit.graph.reachability import (
     has_globally_reachable_vertex,
     strong_components,
     zero_eigenvalue_multiplicity,
 )
-from cpfkit.coordination.report import matched_deviation
-from cpfkit.coordination.spectrum import laplacian_spectrum
+from cpfkit.graph.spectrum import laplacian_spectrum
+from cpfkit.symbolic.coordination_law import (
+    coordination_input_decentralized,
+    coordination_input_matrix,
+)
 from cpfkit.verification.registry import Outcome, VerifyContext, claim
 
 __all__ = [

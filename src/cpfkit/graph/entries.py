@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from cpfkit.coordination.gains import exact_number, parse_number
+from cpfkit._validate import exact_number, parse_number
 from cpfkit.errors import GraphError
 
 __all__ = ["label", "matrix_entries", "show_entry", "weight_values"]

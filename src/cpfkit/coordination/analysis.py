@@ -30,19 +30,19 @@ from cpfkit.coordination.certificate import ExactCertificate, exact_certificate
 from cpfkit.coordination.closed_loop import (
     closed_loop_eigenvalues,
     closed_loop_matrix,
-    path_radii,
     quadratic_roots,
     spectral_abscissa,
 )
 from cpfkit.coordination.condition17 import Condition17, Tightness, condition17, tightness
 from cpfkit.coordination.decomposition import decomposition, identity_residuals
-from cpfkit.coordination.digraph import Digraph
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.coordination.link_failure import LinkFailureReport
 from cpfkit.coordination.link_failure import link_failures as link_failure_report
-from cpfkit.coordination.reachability import LinLemma, lin_lemma_check
-from cpfkit.coordination.spectrum import laplacian_spectrum
+from cpfkit.coordination.radii import path_radii
 from cpfkit.errors import GainsError
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.reachability import LinLemma, lin_lemma_check
+from cpfkit.graph.spectrum import laplacian_spectrum
 
 __all__ = ["DENSE_CHECK_MAX_VEHICLES", "DenseCheck", "EigenReport", "eigen_report",
            "matched_deviation"]

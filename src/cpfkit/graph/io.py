@@ -28,8 +28,8 @@ from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
-from cpfkit.coordination.digraph import Digraph
 from cpfkit.errors import GraphError
+from cpfkit.graph.digraph import Digraph
 
 __all__ = ["GRAPH_KEYS", "graph_document", "load_graph", "parse_edges", "parse_laplacian"]
 

@@ -21,7 +21,7 @@ import sympy as sp
 from scipy.sparse.csgraph import connected_components
 from sympy.polys.matrices import DomainMatrix
 
-from cpfkit.coordination.digraph import Digraph
+from cpfkit.graph.digraph import Digraph
 
 __all__ = [
     "Components",

@@ -3,8 +3,8 @@
 :class:`FleetData` is what the C package needs to know about a scenario:
 paths, initial states, gains, leader and neighbour lists, all plain numbers.
 :meth:`cpfkit.simulation.scenario.Scenario.fleet_data` builds it from a
-scenario file; it is defined here so that code generation does not depend on
-the simulation layer.
+scenario file; it is defined beside the robot model it feeds, so that neither
+code generation nor the CasADi simulator depends on the other.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from cpfkit.codegen.robot import GAIN_NAMES, PATH_NAMES, STATE_NAMES
 from cpfkit.errors import ScenarioError
+from cpfkit.symbolic.robot import GAIN_NAMES, PATH_NAMES, STATE_NAMES
 
 __all__ = ["FleetData"]
 
@@ -38,7 +38,7 @@ class FleetData:
     Parameters
     ----------
     paths : array_like, shape (n, 5)
-        Rows ``(x0, y0, h0, kappa, R)`` (see :func:`~cpfkit.codegen.robot.path_vector`).
+        Rows ``(x0, y0, h0, kappa, R)`` (see :func:`~cpfkit.symbolic.robot.path_vector`).
     initial : array_like, shape (n, 6)
         Rows ``(x, y, psi, v, r, s)`` at t = 0.
     gains : array_like, shape (7,)

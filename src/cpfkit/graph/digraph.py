@@ -23,8 +23,8 @@ import numpy as np
 import scipy.sparse as sps
 import sympy as sp
 
-from cpfkit.coordination.entries import label, matrix_entries, show_entry, weight_values
 from cpfkit.errors import GraphError
+from cpfkit.graph.entries import label, matrix_entries, show_entry, weight_values
 
 __all__ = ["Digraph", "laplacian_from_weighted_edges"]
 

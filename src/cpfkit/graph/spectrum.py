@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
-from cpfkit.coordination.digraph import Digraph
-from cpfkit.coordination.reachability import Components, strong_components
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.reachability import Components, strong_components
 
 __all__ = ["BlockStructure", "LaplacianSpectrum", "block_eigenvalues", "block_matrix",
            "block_structure", "dense_block_spectrum", "laplacian_spectrum", "sort_eigenvalues"]
