@@ -34,7 +34,9 @@ def test_sharing_claims_run_in_one_task_longest_first():
     assert CLAIMS["V2"].shares == "V1"
     tasks = registry._groups(["S1", "V2", "N1", "V1"])
     assert ("V1", "V2") in tasks
-    assert tasks[0] == ("V1", "V2")  # the heaviest task starts first
+    costs = [sum(CLAIMS[c].cost for c in task) for task in tasks]
+    assert costs == sorted(costs, reverse=True)  # the heaviest task starts first
+    assert tasks[0] == ("N1",) and costs[0] > costs[1]
     assert sorted(c for t in tasks for c in t) == ["N1", "S1", "V1", "V2"]
     # V2 alone computes V1's residuals itself: it is its own task.
     assert registry._groups(["V2"]) == [("V2",)]

@@ -32,10 +32,9 @@ EXPECTED_CSV_HEADER = ("t,x_1,y_1,psi_1,v_1,r_1,s_1,xi_1,xe_1,ye_1,psie_1,F_1,N_
 
 
 @pytest.fixture(autouse=True)
-def cache(monkeypatch, tmp_path_factory):
-    path = tmp_path_factory.getbasetemp() / "cpfkit-cache"
-    monkeypatch.setenv("CPFKIT_CACHE_DIR", str(path))
-    return path
+def _shared_build_cache(monkeypatch, build_cache):
+    """The CLI builds into the session's cache (it reads CPFKIT_CACHE_DIR)."""
+    monkeypatch.setenv("CPFKIT_CACHE_DIR", str(build_cache))
 
 
 def _leftovers(parent):
@@ -142,8 +141,8 @@ def test_bad_arguments_exit_2(tmp_path):
     assert main(["simulate", "--dt", "0.03", "--out", str(tmp_path / "x")]) == 2
 
 
-def test_real_subprocess(tmp_path, cache):
-    env = {**os.environ, "CPFKIT_CACHE_DIR": str(cache)}
+def test_real_subprocess(tmp_path, build_cache):
+    env = {**os.environ, "CPFKIT_CACHE_DIR": str(build_cache)}
     run = subprocess.run([sys.executable, "-m", "cpfkit", "simulate", "--duration", "1",
                           "--out", str(tmp_path / "run")], capture_output=True, text=True,
                          env=env)

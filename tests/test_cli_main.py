@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 from cpfkit.cli import codegen as cli_codegen
+from cpfkit.cli import options as cli_options
 from cpfkit.cli import run as cli_run
 from cpfkit.cli import simulate as cli_simulate
 from cpfkit.cli.main import main
@@ -16,8 +17,10 @@ def test_cli_choices_are_those_of_the_library():
     from cpfkit.reports.run import DEFAULT_OUT
     from cpfkit.reports.run_report import FIGURE_FORMATS
     from cpfkit.simulation.simulate import BACKENDS
+    from cpfkit.symbolic.control_law import DEFAULT_DELTA, SIGMA_KINDS
 
     assert cli_codegen.PRECISIONS == PRECISIONS
+    assert (cli_options.SIGMA_KINDS, cli_options.DEFAULT_DELTA) == (SIGMA_KINDS, DEFAULT_DELTA)
     assert cli_simulate.BACKENDS == BACKENDS
     assert (cli_run.DEFAULT_OUT, cli_run.FIGURE_FORMATS) == (DEFAULT_OUT, FIGURE_FORMATS)
 

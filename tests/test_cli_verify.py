@@ -7,7 +7,7 @@ import pytest
 from cpfkit import __version__
 from cpfkit.cli.main import main
 
-KEYS = {"id", "equation", "method", "passed", "detail", "seconds"}
+KEYS = {"id", "equation", "method", "passed", "detail", "seconds", "sigma", "delta"}
 
 
 def test_verify_json_has_exactly_the_documented_keys(capsys):

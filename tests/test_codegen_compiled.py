@@ -35,18 +35,13 @@ DOUBLE_BOUND = 1e-12
 
 
 @pytest.fixture(scope="session")
-def cache(tmp_path_factory):
-    return tmp_path_factory.getbasetemp() / "cpfkit-cache"
+def lib_double(build_cache):
+    return load_library(build_library("double", cache=build_cache), "double")
 
 
 @pytest.fixture(scope="session")
-def lib_double(cache):
-    return load_library(build_library("double", cache=cache), "double")
-
-
-@pytest.fixture(scope="session")
-def lib_float(cache):
-    return load_library(build_library("float", cache=cache), "float")
+def lib_float(build_cache):
+    return load_library(build_library("float", cache=build_cache), "float")
 
 
 def random_inputs(seed: int = 7, count: int = 12_000) -> dict[str, np.ndarray]:

@@ -195,7 +195,7 @@ def test_law_in_float32_is_finite_at_the_edges():
         return np.where(small, series, np.sin(safe) / safe).astype(f32)
 
     ops = Ops("numpy32", np.sin, np.cos, np.arctan2, np.sqrt, np.abs, np.sign, np.ceil, sinc,
-              f32(np.pi), None)
+              np.hypot, f32(np.pi), None)
     y = np.array([0, 1e-30, 1e15, -1e15, 3e38, 0.5], dtype=f32)
     g = Gains(k2=1.0)
     gains32 = type("G", (), {k: f32(v) for k, v in g.as_dict().items()})

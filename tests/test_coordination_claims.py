@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
+import cpfkit.coordination.condition17 as eq17
+from cpfkit.coordination.analysis import eigen_report
 from cpfkit.coordination.closed_loop import _eq20, _NumPy, _SymPy, closed_loop_matrix
 from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import strong_components
@@ -99,15 +101,37 @@ def test_c2_passes_with_the_real_builder():
     assert coordination.check_closed_loop_spectrum(SMALL, builder=closed_loop_matrix).passed
 
 
-@pytest.mark.parametrize("margin", [
-    lambda a, b, r, i: a / b - i**2 / r,          # a instead of a^2
-    lambda a, b, r, i: a**2 / b - i**2 / r**2,    # Re(mu)^2 in the denominator
-    lambda a, b, r, i: a**2 / b - abs(i) / r,     # |Im| instead of Im^2
-    lambda a, b, r, i: a**2 * b - i**2 / r,       # a^2 b
-    lambda a, b, r, i: i**2 / r - a**2 / b,       # the inequality reversed
+MU21 = np.array([1.5 + 0.75**0.5 * 1j, 1.5 - 0.75**0.5 * 1j])  # sigma(L11) of L (21)
+
+
+@pytest.mark.parametrize(("name", "mutant", "part"), [
+    ("root_condition_ratio", lambda r, i: (i / r) * (i / r), "part 1"),   # Re^2 below
+    ("root_condition_ratio", lambda r, i: abs(i) / r, "part 1"),          # |Im| for Im^2
+    ("root_condition_ratio", lambda r, i: i * i * r, "part 1"),           # Im^2 Re
+    ("condition17_gap", lambda a, b, r: a - b * r, "part 1"),             # a for a^2
+    ("condition17_gap", lambda a, b, r: b * r - a * a, "part 1"),         # reversed
+    ("b_max_of", lambda a, r: a / r, "part 2"),                           # a for a^2
+    ("b_max_of", lambda a, r: a * a * r, "part 2"),                       # times ratio
+    ("a_min_of", lambda b, r, sqrt=np.sqrt: sqrt(b * r) / 2, "part 3"),
+    ("a_min_of", lambda b, r, sqrt=np.sqrt: b * r, "part 3"),             # no root
 ])
-def test_c3_fails_for_a_wrong_condition(margin):
-    assert not coordination.check_root_condition(margin).passed
+def test_c3_fails_when_a_function_that_decides_17_is_wrong(monkeypatch, name, mutant, part):
+    """The registered claim C3 proves the very functions that condition17 and the reports call."""
+    monkeypatch.setattr(eq17, name, mutant)
+    (outcome,) = run_claims(["C3"])
+    assert not outcome.passed and outcome.detail.startswith(part), outcome.detail
+
+
+def test_a_wrong_ratio_reaches_b_max_the_certificate_and_the_report(monkeypatch):
+    """Im^2/Re^2 in place of Im^2/Re moves b_max on eq. (21) from 8 to 12 everywhere."""
+    g = Digraph.from_laplacian([list(r) for r in coordination.PAPER_LAPLACIAN])
+    assert eq17.condition17(MU21, 2, 1).b_max == pytest.approx(8)
+    monkeypatch.setattr(eq17, "root_condition_ratio", lambda r, i: (i / r) * (i / r))
+    assert eq17.condition17(MU21, 2, 1).b_max == pytest.approx(12)
+    report = eigen_report(g, 2, 1, exact=True)
+    assert report.condition17.b_max == pytest.approx(12)
+    assert report.exact.b_max == pytest.approx(12)
+    assert not coordination.check_root_condition().passed
 
 
 def test_c4_fails_when_the_graph_direction_is_flipped():

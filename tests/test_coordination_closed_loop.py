@@ -144,10 +144,13 @@ def test_assembled_closed_loop_has_the_mu_spectrum_for_any_radii(g, ab, r1, r2):
     assert A1.shape == (2 * g.n - 1, 2 * g.n - 1)
     e1, e2 = np.linalg.eigvals(A1), np.linalg.eigvals(A2)
     mu = closed_loop_eigenvalues(np.linalg.eigvals(d.L11), a, b)
-    scale = 1.0 + float(np.max(np.abs(e1)))
-    # repeated mu give Jordan blocks, whose eigenvalues LAPACK resolves to ~sqrt(eps)
-    assert matched_deviation(e1, mu) <= 1e-5 * scale
-    assert matched_deviation(e1, e2) <= 1e-5 * scale
+    # Repeated mu give Jordan blocks (a chain of 5 vertices has one of size 4 at mu = 1), whose
+    # eigenvalues LAPACK resolves only to ~eps^(1/4). The characteristic polynomial is well
+    # conditioned whatever the blocks, so the spectra are compared through its coefficients.
+    c1, c2, c_mu = (np.real_if_close(np.poly(e)) for e in (e1, e2, mu))
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(c_mu))))
+    assert float(np.max(np.abs(c1 - c_mu))) <= tol
+    assert float(np.max(np.abs(c1 - c2))) <= tol
 
 
 def test_symbolic_closed_loop_charpoly_is_free_of_radii():
@@ -188,9 +191,13 @@ def test_condition17_edge_cases():
     assert math.isinf(huge.lhs) and math.isinf(huge.b_max) and huge.holds
 
 
-def test_margin_is_the_paper_expression():
-    a, b, r, i = sp.symbols("a b r i", positive=True)
-    assert sp.simplify(condition17_margin(a, b, r, i) - (a**2 / b - i**2 / r)) == 0
+def test_margin_on_the_eigenvalue_of_eq21_is_exact():
+    """L (21) has sigma(L11) = 3/2 +- i sqrt(3)/2 (roots of mu^2 - 3 mu + 3), so Im^2/Re = 1/2."""
+    mu = sp.Rational(3, 2) + sp.I * sp.sqrt(3) / 2
+    assert sp.expand(mu**2 - 3 * mu + 3) == 0
+    re, im = sp.re(mu), sp.im(mu)
+    assert condition17_margin(sp.Integer(2), sp.Integer(1), re, im) == sp.Rational(7, 2)
+    assert condition17_margin(sp.Integer(1), sp.Integer(2), re, im) == 0
 
 
 @settings(max_examples=100, deadline=None)
@@ -304,11 +311,17 @@ def test_certificate_states_where_it_gives_up():
 
 
 def test_exact_rhs_recognises_a_defective_real_eigenvalue():
-    # sigma(L) = {0, 3, 3} with a Jordan block: LAPACK returns 3 +- 2.5e-8 j
+    # sigma(L) = {0, 3, 3} with a Jordan block: the truth is rhs = 0 and b_max = inf, and the
+    # exact certificate says so. LAPACK splits the double eigenvalue by ~sqrt(eps) * 3
+    # (3 +- 2.5e-8 j), so the float rhs may only be within (sqrt(eps) 3)^2 / 3 of 0.
     g = Digraph.from_edges([[1, 2], [1, 3], [2, 1], [2, 3], [3, 1, 2]])
+    lam = sp.Symbol("lambda")
+    assert sp.expand(sp.Matrix(g.laplacian_exact()).charpoly(lam).as_expr()
+                     - lam * (lam - 3) ** 2) == 0
     r = eigen_report(g, 1, 1, exact=True)
-    assert r.condition17.rhs > 0 and math.isfinite(r.condition17.b_max)  # the float artefact
     assert r.exact.real_spectrum is True and r.exact.rhs == 0.0 and math.isinf(r.exact.b_max)
+    assert 0.0 <= r.condition17.rhs <= 3 * np.finfo(float).eps
+    assert r.condition17_holds
     real, rhs = exact_condition17_rhs(CYCLE)
     assert not real and rhs == pytest.approx(0.5, rel=1e-15)
 
@@ -317,7 +330,11 @@ def test_exact_rhs_is_skipped_for_large_fleets():
     g = Digraph.from_edges([[i, i % 20 + 1] for i in range(1, 21)])
     c = exact_certificate(g, CoordinationGains(2, 1))
     assert c.rhs is None and "rhs of (17) not refined: n = 20 > 16" in c.reason
-    assert c.hurwitz is not None
+    # the Routh verdict still comes: A_cl of the 20-ring is Hurwitz (its mu are simple, so
+    # LAPACK's eigenvalues of the assembled matrix are accurate; max Re = -0.0123)
+    assembled = np.linalg.eigvals(closed_loop_matrix(decomposition(g), 2, 1))
+    assert float(np.max(assembled.real)) < -0.01
+    assert c.hurwitz is True
 
 
 def test_characteristic_polynomial_matches_the_assembled_matrix():

@@ -262,3 +262,25 @@ def test_plot_without_b_max(tmp_path):
     assert 1.0 in b_sweep_values(r, 20)
     p.figure.savefig(tmp_path / "x.png")
     assert (tmp_path / "x.png").stat().st_size > 1000
+
+
+def test_json_of_a_certificate_with_huge_rationals_stays_exact():
+    """Float gains give binary rationals; the Routh column then outgrows Python's digit limit."""
+    import json
+    import sys
+    from fractions import Fraction
+
+    from cpfkit.reports.eigen import format_eigen_report
+
+    g = Digraph.from_edges([[i, i % 20 + 1] for i in range(1, 21)])
+    r = eigen_report(g, 1e-3, 10, exact=True)
+    column = json.loads(format_eigen_report(r, "json"))["exact_certificate"]["routh_first_column"]
+    big = [x for x in column if x.startswith(("0x", "-0x"))]
+    assert big, "expected an entry beyond the digit limit"
+    limit = sys.get_int_max_str_digits()
+    for text, exact in zip(column, r.exact.routh_first_column, strict=True):
+        p, _, q = text.partition("/")
+        value = (Fraction(int(p, 16), int(q or "0x1", 16)) if "0x" in text else Fraction(text))
+        assert value == exact
+        assert max(exact.numerator.bit_length(), exact.denominator.bit_length()) > 3.3 * limit \
+            or "0x" not in text

@@ -79,7 +79,7 @@ def test_wrap_angle_maps_to_half_open_interval(angle, wrapped):
 def test_wrap_angle_in_float32_stays_in_range():
     from cpfkit.symbolic.backend import Ops
     np_ops = Ops("numpy32", np.sin, np.cos, np.arctan2, np.sqrt, np.abs, np.sign, np.ceil,
-                 None, np.float32(np.pi), None)
+                 None, np.hypot, np.float32(np.pi), None)
     angles = np.linspace(-20, 20, 4001, dtype=np.float32)
     got = wrap_angle(angles, np_ops)
     assert got.dtype == np.float32

@@ -6,14 +6,14 @@ import dataclasses
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from cpfkit.codegen import build as build_module
 from cpfkit.codegen.build import build_library
 from cpfkit.errors import CodegenError, ScenarioError
-from cpfkit.simulation.backends import DivergenceError, casadi_fleet_rate, laplacian_rows
+from cpfkit.simulation.backends import DivergenceError, laplacian_rows
 from cpfkit.simulation.scenario import default_scenario, parse_scenario
 from cpfkit.simulation.simulate import SpeedCrossing, simulate, speed_crossings
+from tests._scenarios import reference_final
 
 #: Order test: lines and a circle, speeds > 0 and no sign change of y_e on [0, 1.6] s
 #: (phi_dot has |y_e| terms whose derivative jumps at y_e = 0, which would cap the order).
@@ -43,14 +43,9 @@ CROSSING_DOC = {
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.getbasetemp() / "cpfkit-cache"
-
-
-@pytest.fixture(scope="module")
-def paper_runs(cache):
+def paper_runs(build_cache):
     scenario = default_scenario()
-    return simulate(scenario, backend="c", cache=cache), simulate(scenario, backend="casadi")
+    return simulate(scenario, backend="c", cache=build_cache), simulate(scenario, backend="casadi")
 
 
 def test_c_and_casadi_agree_on_the_default_scenario(paper_runs):
@@ -72,37 +67,24 @@ def test_default_scenario_converges_and_stays_positive(paper_runs):
     np.testing.assert_allclose(c.series("v")[-1], [0.2, 0.3, 0.4], atol=1e-6)  # R_i v_L
 
 
-def test_comparison_detects_a_different_model(cache):
+def test_comparison_detects_a_different_model(build_cache):
     """Mutation: another gain must move the trajectory far beyond 1e-9."""
     scenario = default_scenario().with_time(duration=5.0)
     other = dataclasses.replace(scenario, gains=dataclasses.replace(scenario.gains, k1=1.01))
-    a = simulate(scenario, backend="c", cache=cache)
+    a = simulate(scenario, backend="c", cache=build_cache)
     b = simulate(other, backend="casadi")
     assert np.max(np.abs(a.states - b.states)) > 1e-6
 
 
-def _reference_final(scenario):
-    fleet = scenario.fleet_data()
-    rate = casadi_fleet_rate(fleet)
-
-    def f(t, y):
-        return np.asarray(rate(y.reshape(fleet.n, 6).T)).T.ravel()
-
-    sol = solve_ivp(f, (0.0, scenario.duration), fleet.initial.ravel(), method="DOP853",
-                    rtol=1e-12, atol=1e-12)
-    assert sol.success
-    return sol.y[:, -1].reshape(fleet.n, 6)
-
-
-def test_rk4_observed_order_is_four(cache):
+def test_rk4_observed_order_is_four(build_cache):
     scenario = parse_scenario(ORDER_DOC, name="order")
-    fine = simulate(scenario.with_time(dt=0.01), backend="c", cache=cache)
+    fine = simulate(scenario.with_time(dt=0.01), backend="c", cache=build_cache)
     assert fine.series("v").min() > 0  # speeds stay positive
     y_e = fine.series("y_e")
     assert np.all(np.sign(y_e) == np.sign(y_e[0]))  # no y_e = 0 crossing
-    ref = _reference_final(scenario)
+    ref = reference_final(scenario, 1e-12)
     errors = {dt: float(np.max(np.abs(simulate(scenario.with_time(dt=dt), backend="c",
-                                               cache=cache).states[-1] - ref)))
+                                               cache=build_cache).states[-1] - ref)))
               for dt in (0.1, 0.05, 0.025)}
     ratios = [errors[0.1] / errors[0.05], errors[0.05] / errors[0.025]]
     print("RK4 errors vs solve_ivp:", errors, "ratios:", ratios)
@@ -111,15 +93,15 @@ def test_rk4_observed_order_is_four(cache):
         assert 12 <= ratio <= 20
 
 
-def test_order_check_can_fail(cache):
+def test_order_check_can_fail(build_cache):
     """Mutation: holding lxi over a step (per-robot RK4) is not RK4 of the fleet."""
     import ctypes
 
     from cpfkit.codegen.binding import load_library
 
     scenario = parse_scenario(ORDER_DOC, name="order")
-    lib = load_library(build_library("double", cache=cache), "double")
-    ref = _reference_final(scenario)
+    lib = load_library(build_library("double", cache=build_cache), "double")
+    ref = reference_final(scenario, 1e-12)
 
     def held(dt):
         fleet = scenario.with_time(dt=dt).fleet_data()
@@ -143,10 +125,10 @@ def test_order_check_can_fail(cache):
     assert not 12 <= ratio <= 20, ratio
 
 
-def test_speed_crossing_is_detected_by_both_backends(cache):
+def test_speed_crossing_is_detected_by_both_backends(build_cache):
     scenario = parse_scenario(CROSSING_DOC, name="crossing")
     for backend in ("c", "casadi"):
-        result = simulate(scenario, backend=backend, cache=cache)
+        result = simulate(scenario, backend=backend, cache=build_cache)
         assert len(result.crossings) == 1
         crossing = result.crossings[0]
         assert crossing.robot == 1 and crossing.direction == "up"
@@ -183,15 +165,15 @@ def test_unknown_backend_is_rejected():
         simulate(default_scenario(), backend="fortran")  # type: ignore[arg-type]
 
 
-def test_progress_is_reported(cache):
+def test_progress_is_reported(build_cache):
     calls = []
-    simulate(default_scenario().with_time(duration=50.0), backend="c", cache=cache,
+    simulate(default_scenario().with_time(duration=50.0), backend="c", cache=build_cache,
              progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (5000, 5000)
     assert [d for d, _ in calls] == sorted(d for d, _ in calls) and len(calls) >= 2
 
 
-def test_divergence_is_an_error_not_nan(cache):
+def test_divergence_is_an_error_not_nan(build_cache):
     doc = {**CROSSING_DOC,
            "robots": [{"path": {"type": "circle", "center": [0.0, 0.0], "radius": 1.0},
                        "initial": {"x": 0.0, "y": -1e6, "psi": 3.0, "v": 1.0}}],
@@ -199,10 +181,11 @@ def test_divergence_is_an_error_not_nan(cache):
     scenario = parse_scenario(doc, name="far")
     for backend in ("c", "casadi"):
         with pytest.raises(DivergenceError, match="integration diverged"):
-            simulate(scenario, backend=backend, cache=cache)
+            simulate(scenario, backend=backend, cache=build_cache)
 
 
-def test_build_cache_is_reused_and_keyed(cache, tmp_path):
+def test_build_cache_is_reused_and_keyed(tmp_path):
+    cache = tmp_path  # a fresh cache: the first build is a miss, the second a hit
     first = build_library("double", cache=cache)
     mtime = first.stat().st_mtime_ns
     assert build_library("double", cache=cache) == first

@@ -32,10 +32,13 @@ numbers are read exactly (decimals, p/q in strings), so --exact sees what was wr
 """
 
 PLOT_FORMATS = (".png", ".pdf", ".svg")
+#: ``--format`` choices (those of :func:`cpfkit.reports.eigen.format_eigen_report`).
+EIGEN_FORMATS = ("text", "json", "markdown")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``eigen`` subcommand to ``subparsers``."""
+    from cpfkit.cli import options
     from cpfkit.cli.main import CONVENTIONS
 
     p = subparsers.add_parser(
@@ -60,11 +63,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="add an exact Routh-Hurwitz certificate (rational arithmetic, n <= 64)")
     p.add_argument("--link-failures", action="store_true",
                    help="analyse the loss of each single edge and list the critical links")
-    p.add_argument("--format", choices=("text", "json", "markdown"), default="text",
-                   help="output format (default: text)")
+    options.add_format(p, EIGEN_FORMATS)
     p.add_argument("--plot", metavar="FILE.png",
                    help="write the eigenvalue / abscissa plot (.png, .pdf or .svg)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
+    options.add_force(p, "an existing --plot file")
     p.set_defaults(run=run)
 
 

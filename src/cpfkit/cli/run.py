@@ -34,6 +34,8 @@ and write to --out (default ./{DEFAULT_OUT}):
   c/                      the generated C package (make -C c)
   trajectory.csv          the simulated trajectory (columns as cpfkit simulate)
   fleet.gif               with --animate
+All stages use the scenario's law (gains.sigma, gains.delta), or that of
+--sigma and --delta: the claims are checked for it, the C is built from it.
 Stages: 1 the claims (in worker processes, beside the others), 2 the
 eigen-analysis of the graph, gains a, b and radii (exact certificate, link
 failures), 3 the C package, 4 the simulation with that C, 5 the figures,
@@ -48,25 +50,23 @@ input, with nothing written. A non-empty --out is replaced only with --force.
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``run`` subcommand to ``subparsers``."""
+    from cpfkit.cli import options
     from cpfkit.cli.main import CONVENTIONS
 
     p = subparsers.add_parser("run", help="the whole design: proofs, eigen-analysis, C, "
                                           "simulation, figures and report",
                               description=DESCRIPTION, epilog=CONVENTIONS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scenario", metavar="FILE",
-                   help="scenario TOML file (default: the built-in Section IV scenario)")
-    p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
-                   help=f"output directory (default: {DEFAULT_OUT}; a non-empty one needs "
-                        "--force)")
-    p.add_argument("--force", action="store_true", help="replace a non-empty output directory")
-    p.add_argument("--format", choices=("text", "json"), default="text",
-                   help="format of the summary on stdout (default: text)")
+    options.add_scenario(p)
+    options.add_out(p, default=DEFAULT_OUT)
+    options.add_force(p)
+    options.add_format(p, what="the summary on stdout")
     p.add_argument("--figure-format", choices=FIGURE_FORMATS, default="png",
                    help="format of the figure files (default: png)")
     p.add_argument("--animate", action="store_true", help="also write fleet.gif")
     p.add_argument("--jobs", type=int, metavar="N",
                    help="worker processes for the claims (default: one per CPU)")
+    options.add_law(p)
     p.set_defaults(run=run)
 
 
@@ -84,12 +84,14 @@ def _steps(done: int, total: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit run`` and return its exit code."""
+    from cpfkit.cli.options import scenario_of
     from cpfkit.reports.run import run as run_design
 
     jobs = default_jobs() if args.jobs is None else args.jobs
+    scenario = scenario_of(args)
     print(f"cpfkit run: {args.scenario or 'the built-in Section IV scenario'} -> {args.out}",
           file=sys.stderr)
-    result = run_design(args.scenario, args.out, force=args.force, figure_format=args.figure_format,
+    result = run_design(scenario, args.out, force=args.force, figure_format=args.figure_format,
                  animate=args.animate, jobs=jobs, on_stage=_stage_line,
                  on_steps=_steps if sys.stderr.isatty() else None)
     if args.format == "json":

@@ -20,7 +20,8 @@ fixed-step classical RK4 of the coupled fleet, and write to --out:
   summary.json    final errors, crossings of v = 0, wall time.
 --backend c (default) compiles the generated C once (cached by hash in
 $CPFKIT_CACHE_DIR or ~/.cache/cpfkit) and runs it; --backend casadi runs the
-same functions in CasADi (the reference).
+same functions in CasADi (the reference). Both use the scenario's law
+(gains.sigma, gains.delta), or that of --sigma and --delta.
 Exit 0 on success, 1 if some speed reached v = 0 (sign(v) makes sigma jump:
 outside Proposition 1; the files are still written), 2 for bad input.
 """
@@ -28,24 +29,22 @@ outside Proposition 1; the files are still written), 2 for bad input.
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``simulate`` subcommand to ``subparsers``."""
+    from cpfkit.cli import options
     from cpfkit.cli.main import CONVENTIONS
 
     p = subparsers.add_parser("simulate", help="simulate a scenario with fixed-step RK4",
                               description=DESCRIPTION, epilog=CONVENTIONS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scenario", metavar="FILE",
-                   help="scenario TOML file (default: the built-in Section IV scenario)")
+    options.add_scenario(p)
     p.add_argument("--backend", choices=BACKENDS, default="c",
                    help="integrator: generated C or CasADi (default: c)")
     p.add_argument("--dt", type=float, metavar="DT", help="step [s] (default: the scenario's)")
     p.add_argument("--duration", type=float, metavar="T",
                    help="duration [s] (default: the scenario's)")
-    p.add_argument("--out", metavar="DIR", required=True,
-                   help="output directory (created; a non-empty one needs --force)")
-    p.add_argument("--force", action="store_true",
-                   help="replace a non-empty output directory")
-    p.add_argument("--format", choices=("text", "json"), default="text",
-                   help="format of the report on stdout (default: text)")
+    options.add_out(p)
+    options.add_force(p)
+    options.add_format(p)
+    options.add_law(p)
     p.set_defaults(run=run)
 
 
@@ -58,16 +57,16 @@ def _progress(done: int, total: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit simulate`` and return its exit code."""
+    from cpfkit.cli.options import scenario_of
     from cpfkit.reports.output import atomic_directory
     from cpfkit.reports.trajectory import (
         format_summary,
         write_summary_json,
         write_trajectory_csv,
     )
-    from cpfkit.simulation.scenario import load_scenario
     from cpfkit.simulation.simulate import simulate
 
-    scenario = load_scenario(args.scenario).with_time(args.dt, args.duration)
+    scenario = scenario_of(args).with_time(args.dt, args.duration)
     long_run = scenario.steps * scenario.n >= 50_000
     with atomic_directory(args.out, force=args.force) as tmp:
         result = simulate(scenario, backend=args.backend,

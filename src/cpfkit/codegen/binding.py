@@ -14,9 +14,9 @@ from cpfkit.symbolic.fleet import FleetData
 from cpfkit.symbolic.robot import (
     CONTROL_NAMES,
     DIAGNOSTIC_NAMES,
-    GAIN_NAMES,
     LEADER_NAMES,
     PATH_NAMES,
+    ROBOT_GAIN_NAMES,
     STATE_NAMES,
 )
 
@@ -126,7 +126,7 @@ def load_library(path: str | Path, precision: str = "double") -> CLibrary:
     dtype = np.dtype(np.float32 if precision == "float" else np.float64)
     state = _struct("cpf_state", STATE_NAMES, real)
     path_t = _struct("cpf_path", PATH_NAMES, real)
-    gains = _struct("cpf_gains", GAIN_NAMES, real)
+    gains = _struct("cpf_gains", ROBOT_GAIN_NAMES, real)
     leader = _struct("cpf_leader", LEADER_NAMES, real)
     control = _struct("cpf_control", CONTROL_NAMES, real)
     diag = _struct("cpf_diagnostics", DIAGNOSTIC_NAMES, real)

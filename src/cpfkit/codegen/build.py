@@ -1,6 +1,7 @@
 """Compile the generated C: a shared library for ctypes, cached by a hash of its inputs.
 
-The cache key is the sha256 of the library sources, the compiler command and
+The cache key is the sha256 of the library sources (which name the law, so
+the paper's and the smooth sigma are built apart), the compiler command and
 the compiler's ``--version``; the library is built in a temporary directory
 beside its final place and moved there atomically, so concurrent builds and
 interrupted builds never leave a broken file under the final name.
@@ -18,9 +19,13 @@ import tempfile
 from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cpfkit.codegen.package import CPackage, library_sources
 from cpfkit.errors import CodegenError
+
+if TYPE_CHECKING:
+    from cpfkit.symbolic.control_law import PathFollowingLaw
 
 __all__ = ["COMPILER", "LIBRARY_FLAGS", "build_library", "cache_dir", "run_compiler"]
 
@@ -31,6 +36,9 @@ COMPILER = "gcc"
 #: (about 6 % of a fleet run); nothing interposes these symbols.
 LIBRARY_FLAGS = ("-std=c99", "-O2", "-fPIC", "-fno-semantic-interposition", "-shared",
                  "-Wall", "-Wextra", "-Werror", "-pedantic")
+#: Hex digits of the sha256 cache key in the library's file name: 80 bits, so two different
+#: inputs share a name with probability below 1e-12 even in a cache of a million builds.
+KEY_HEX_DIGITS = 20
 
 
 def cache_dir() -> Path:
@@ -65,7 +73,8 @@ def _compiler_version(cc: str) -> str:
 
 
 def build_library(precision: str = "double", *, cache: str | Path | None = None,
-                  extra_flags: Sequence[str] = ()) -> Path:
+                  extra_flags: Sequence[str] = (), law: PathFollowingLaw | None = None
+                  ) -> Path:
     """Compile the controller library of :func:`library_sources` to a shared object.
 
     Parameters
@@ -76,6 +85,8 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
         Cache directory (default :func:`cache_dir`).
     extra_flags : sequence of str, optional
         More compiler flags (e.g. sanitizers); part of the cache key.
+    law : PathFollowingLaw, optional
+        The law of the controller (default: the paper's); part of the cache key.
 
     Returns
     -------
@@ -86,9 +97,9 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
     Raises
     ------
     CodegenError
-        If the compiler is missing or fails.
+        If the compiler is missing or fails, or ``law`` is not a PathFollowingLaw.
     """
-    package: CPackage = library_sources(precision)  # type: ignore[arg-type]
+    package: CPackage = library_sources(precision, law)  # type: ignore[arg-type]
     cc = _compiler()
     flags = [*LIBRARY_FLAGS, *extra_flags]
     version = _compiler_version(cc)
@@ -97,7 +108,8 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
         key.update(name.encode() + b"\0" + text.encode() + b"\0")
     key.update("\0".join([cc, *flags, version]).encode())
     root = Path(cache) if cache is not None else cache_dir()
-    target = root / f"libcpf-{precision}-{key.hexdigest()[:20]}.so"
+    digest = key.hexdigest()[:KEY_HEX_DIGITS]
+    target = root / f"libcpf-{precision}-{package.law.sigma_kind}-{digest}.so"
     if target.is_file():
         return target
     root.mkdir(parents=True, exist_ok=True)

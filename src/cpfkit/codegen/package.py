@@ -9,8 +9,14 @@ each headed by a comment naming cpfkit, CasADi and the sha256 of the inputs.
 
 ``precision="float"`` generates ``casadi_real = float`` and rewrites the
 generated code so that it uses float literals and the float functions of
-``<math.h>`` (``sinf``, ``cosf``, ``atan2f``, ``sqrtf``, ``ceilf``, ...):
-``casadi_real=float`` alone keeps calling the double functions.
+``<math.h>`` (``sinf``, ``cosf``, ``atan2f``, ``sqrtf``, ``ceilf``, ``hypotf``,
+...): ``casadi_real=float`` alone keeps calling the double functions.
+
+The law of Proposition 1 is baked into the generated code: the paper's sigma
+(the default) or the smooth one of
+:class:`~cpfkit.symbolic.control_law.SmoothSigmaLaw` (its delta is a constant
+of the code). Every banner, ``cpf_config.h`` (``CPF_SIGMA``, ``CPF_SIGMA_DELTA``)
+and ``cpf_version()`` name it, and it is part of the input hash.
 """
 
 from __future__ import annotations
@@ -20,8 +26,8 @@ import json
 import re
 import tempfile
 from collections.abc import Mapping
-from dataclasses import dataclass
-from functools import cache
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
@@ -31,6 +37,13 @@ import casadi as ca
 
 from cpfkit import __version__
 from cpfkit.errors import CodegenError
+from cpfkit.limits import LAW_CACHE_SIZE
+from cpfkit.symbolic.control_law import (
+    PathFollowingLaw,
+    is_cacheable,
+    law_label,
+    law_options,
+)
 from cpfkit.symbolic.fleet import FleetData
 from cpfkit.symbolic.robot import robot_functions
 
@@ -67,15 +80,18 @@ class CPackage:
     precision : {"double", "float"}
         Arithmetic of ``cpf_real``.
     input_hash : str
-        sha256 (hex) of every input: versions, precision, templates, fleet.
+        sha256 (hex) of every input: versions, precision, law, templates, fleet.
     generator : str
         ``"cpfkit X (CasADi Y)"``.
+    law : PathFollowingLaw
+        The law baked into the generated controller (which sigma).
     """
 
     files: Mapping[str, str]
     precision: str
     input_hash: str
     generator: str
+    law: PathFollowingLaw = field(default_factory=PathFollowingLaw)
 
     @property
     def file_sizes(self) -> dict[str, int]:
@@ -126,11 +142,11 @@ def _floatify(code: str) -> str:
     return _REAL_LITERAL.sub(lambda m: m.group(1) + "f", code)
 
 
-def _casadi_sources(precision: Precision) -> dict[str, str]:
+def _casadi_sources(precision: Precision, law: PathFollowingLaw) -> dict[str, str]:
     real = "float" if precision == "float" else "double"
     gen = ca.CodeGenerator(GENERATED_NAME, {"with_header": True, "casadi_real": real,
                                             "casadi_int": "int", "verbose": False})
-    functions = robot_functions()
+    functions = robot_functions(law)
     for key in _FUNCTION_ORDER:
         gen.add(functions[key])
     with tempfile.TemporaryDirectory(prefix="cpfkit-gen-") as tmp:
@@ -183,20 +199,37 @@ def _scenario_sources(fleet: FleetData, precision: Precision) -> dict[str, str]:
     return {"cpf_scenario.h": header, "cpf_scenario.c": source}
 
 
-def _config(precision: Precision, generator: str, digest: str) -> str:
+def _law_text(law: PathFollowingLaw) -> str:
+    """``sigma paper`` or ``sigma smooth, delta 0.05``: the law in one C string."""
+    options = law_options(law)
+    return f"sigma {options['sigma']}" + (
+        "" if options["delta"] is None else f", delta {options['delta']!r}")
+
+
+def _config(precision: Precision, generator: str, digest: str, law: PathFollowingLaw) -> str:
     real = "float" if precision == "float" else "double"
+    options = law_options(law)
+    delta = ("" if options["delta"] is None else
+             f"/* Width delta [m] of the smooth sigma, a constant of cpf_gen.c. */\n"
+             f"#define CPF_SIGMA_DELTA {_literal(options['delta'], 'double')}\n")
     return (
-        "/* cpf_config.h - precision and provenance of this package. */\n"
+        "/* cpf_config.h - precision, law and provenance of this package. */\n"
         "#ifndef CPF_CONFIG_H\n#define CPF_CONFIG_H\n\n"
         f"/* Arithmetic of every value of the API ({precision}). */\n"
         f"typedef {real} cpf_real;\n"
-        f"#define CPF_PRECISION_{precision.upper()} 1\n"
-        f"#define CPF_GENERATOR \"{generator}; precision {precision}; inputs sha256 {digest}\"\n"
+        f"#define CPF_PRECISION_{precision.upper()} 1\n\n"
+        f"/* Approach angle of the controller: {law_label(law)}. */\n"
+        f"#define CPF_SIGMA \"{options['sigma']}\"\n"
+        f"#define CPF_SIGMA_{options['sigma'].upper()} 1\n{delta}\n"
+        f"#define CPF_GENERATOR \"{generator}; precision {precision}; {_law_text(law)}; "
+        f"inputs sha256 {digest}\"\n"
         "\n#endif /* CPF_CONFIG_H */\n")
 
 
-def _banner(name: str, generator: str, precision: str, digest: str) -> str:
+def _banner(name: str, generator: str, precision: str, digest: str,
+            law: PathFollowingLaw) -> str:
     lines = [f"Generated by {generator}; precision {precision}.",
+             f"Law: {law_label(law)}.",
              f"Inputs sha256: {digest}",
              "Do not edit: regenerate with `cpfkit codegen`."]
     if name.startswith(GENERATED_NAME + "."):
@@ -207,50 +240,77 @@ def _banner(name: str, generator: str, precision: str, digest: str) -> str:
     return "/*\n" + "".join(f" * {line}\n" for line in lines) + " */\n"
 
 
-def _package(precision: Precision, fleet: FleetData | None) -> CPackage:
+def _law_key(law: PathFollowingLaw) -> str:
+    """The law as an input of the hash: its class and parameters (a mutant differs)."""
+    return f"{type(law).__module__}.{law!r}"
+
+
+def _package(precision: Precision, fleet: FleetData | None, law: PathFollowingLaw) -> CPackage:
     if precision not in PRECISIONS:
         raise CodegenError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     generator = f"cpfkit {__version__} (CasADi {ca.__version__})"
     templates = LIBRARY_TEMPLATES + (EXAMPLE_TEMPLATES if fleet is not None else ())
     sources = {name: _template(name) for name in templates}
     inputs = {"cpfkit": __version__, "casadi": ca.__version__, "precision": precision,
+              "law": _law_key(law),
               "templates": {k: hashlib.sha256(v.encode()).hexdigest()
                             for k, v in sources.items()},
               "fleet": fleet.as_dict() if fleet is not None else None}
     digest = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
-    files = {**_casadi_sources(precision), "cpf_config.h": _config(precision, generator, digest),
-             **sources}
+    files = {**_casadi_sources(precision, law),
+             "cpf_config.h": _config(precision, generator, digest, law), **sources}
     if fleet is not None:
         files.update(_scenario_sources(fleet, precision))
-    files = {name: _banner(name, generator, precision, digest) + files[name]
+    files = {name: _banner(name, generator, precision, digest, law) + files[name]
              for name in sorted(files)}
     return CPackage(files=MappingProxyType(files), precision=precision, input_hash=digest,
-                    generator=generator)
+                    generator=generator, law=law)
 
 
-@cache
-def library_sources(precision: Precision = "double") -> CPackage:
+def _checked_law(law: PathFollowingLaw | None) -> PathFollowingLaw:
+    if law is None:
+        return PathFollowingLaw()
+    if not isinstance(law, PathFollowingLaw):
+        raise CodegenError(f"law must be a PathFollowingLaw, got {law!r}")
+    return law
+
+
+def library_sources(precision: Precision = "double", law: PathFollowingLaw | None = None
+                    ) -> CPackage:
     """Files of the controller library alone: ``cpf_gen.[ch]``, ``cpf_config.h``, ``cpf.[ch]``.
 
     Parameters
     ----------
     precision : {"double", "float"}
         Arithmetic of the generated code.
+    law : PathFollowingLaw, optional
+        The law baked into the controller (default: the paper's,
+        ``PathFollowingLaw()``; ``SmoothSigmaLaw(width)`` for the smooth sigma).
 
     Returns
     -------
     CPackage
-        Cached: the result is immutable and depends on nothing else.
+        Cached per precision and law: the result is immutable and depends on
+        nothing else.
 
     Raises
     ------
     CodegenError
-        If ``precision`` is unknown.
+        If ``precision`` is unknown, or ``law`` is not a PathFollowingLaw.
     """
-    return _package(precision, None)
+    law = _checked_law(law)
+    if is_cacheable(law):
+        return _cached_library_sources(precision, law)
+    return _package(precision, None, law)
 
 
-def generate_package(fleet: FleetData | Any, precision: Precision = "double") -> CPackage:
+@lru_cache(maxsize=LAW_CACHE_SIZE)
+def _cached_library_sources(precision: Precision, law: PathFollowingLaw) -> CPackage:
+    return _package(precision, None, law)
+
+
+def generate_package(fleet: FleetData | Any, precision: Precision = "double", *,
+                     law: PathFollowingLaw | None = None) -> CPackage:
     """The complete C package of a scenario.
 
     Parameters
@@ -258,10 +318,13 @@ def generate_package(fleet: FleetData | Any, precision: Precision = "double") ->
     fleet : FleetData or Scenario
         The scenario that ``main.c`` simulates (``cpf_scenario.c``); a
         :class:`~cpfkit.simulation.scenario.Scenario` gives its
-        ``fleet_data()``. The controller itself does not depend on it: paths,
-        gains and the graph are run-time data of the API.
+        ``fleet_data()``. Paths, gains and the graph are run-time data of the
+        API; the law (``fleet.law``, the scenario's ``law``) is baked into the
+        controller.
     precision : {"double", "float"}
         Arithmetic of the generated code.
+    law : PathFollowingLaw, optional
+        Another law than the fleet's (checked against its gains).
 
     Returns
     -------
@@ -272,15 +335,19 @@ def generate_package(fleet: FleetData | Any, precision: Precision = "double") ->
     Raises
     ------
     CodegenError
-        If ``precision`` is unknown, or ``fleet`` is neither a FleetData nor a
-        scenario.
+        If ``precision`` is unknown, ``fleet`` is neither a FleetData nor a
+        scenario, or ``law`` is not a PathFollowingLaw.
+    GainsError
+        If ``law`` does not admit the fleet's gains (``delta >= eps0``).
     """
     if not isinstance(fleet, FleetData):
         to_fleet = getattr(fleet, "fleet_data", None)
         if not callable(to_fleet):
             raise CodegenError(f"fleet must be a FleetData or a Scenario, got {fleet!r}")
         fleet = to_fleet()
-    return _package(precision, fleet)
+    if law is not None:
+        fleet = replace(fleet, law=_checked_law(law))
+    return _package(precision, fleet, fleet.law)
 
 
 def write_package(package: CPackage, directory: str | Path) -> list[Path]:

@@ -26,10 +26,12 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from cpfkit._arrays import readonly
 from cpfkit.coordination.certificate import ExactCertificate, exact_certificate
 from cpfkit.coordination.closed_loop import (
     closed_loop_eigenvalues,
     closed_loop_matrix,
+    is_hurwitz,
     quadratic_roots,
     spectral_abscissa,
 )
@@ -41,20 +43,12 @@ from cpfkit.coordination.link_failure import link_failures as link_failure_repor
 from cpfkit.coordination.radii import path_radii
 from cpfkit.errors import GainsError
 from cpfkit.graph.digraph import Digraph
-from cpfkit.graph.reachability import LinLemma, lin_lemma_check
-from cpfkit.graph.spectrum import laplacian_spectrum
+from cpfkit.graph.reachability import LinLemma, globally_reachable_vertices, lin_lemma_check
+from cpfkit.graph.spectrum import l11_eigenvalues, laplacian_spectrum
+from cpfkit.limits import DENSE_CHECK_MAX_VEHICLES
 
 __all__ = ["DENSE_CHECK_MAX_VEHICLES", "DenseCheck", "EigenReport", "eigen_report",
            "matched_deviation"]
-
-#: Largest n for which the report also assembles the dense matrices and cross-checks.
-DENSE_CHECK_MAX_VEHICLES = 200
-
-
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array = np.array(array)
-    array.flags.writeable = False
-    return array
 
 
 def matched_deviation(x: np.ndarray, y: np.ndarray) -> float:
@@ -166,10 +160,7 @@ class EigenReport:
     @property
     def l11_eigenvalues(self) -> np.ndarray:
         """sigma(L11): the Laplacian spectrum without one structural zero."""
-        zeros = np.flatnonzero(self.structural_zero)
-        keep = np.ones(self.n, dtype=bool)
-        keep[zeros[:1]] = False
-        return self.laplacian_eigenvalues[keep]
+        return l11_eigenvalues(self.laplacian_eigenvalues, self.structural_zero)
 
     @property
     def exact_verdict(self) -> bool | None:
@@ -261,9 +252,7 @@ def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | N
     R = path_radii(radii, graph.n)
     spectrum = laplacian_spectrum(graph)
     comps = spectrum.components
-    reachable = ()
-    if comps.sink_count == 1:
-        reachable = comps.members(int(np.flatnonzero(comps.sink)[0]))
+    reachable = globally_reachable_vertices(graph, comps)
     cond = condition17(spectrum.nonzero, gains.a, gains.b)
     l11 = spectrum.l11_eigenvalues
     l1, l2 = quadratic_roots(l11, gains.a, gains.b)
@@ -283,15 +272,15 @@ def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | N
                            lin_lemma_check(graph))
     return EigenReport(
         graph=graph, gains=gains, radii=R,
-        laplacian_eigenvalues=_readonly(spectrum.eigenvalues),
-        structural_zero=_readonly(spectrum.structural_zero),
+        laplacian_eigenvalues=readonly(spectrum.eigenvalues),
+        structural_zero=readonly(spectrum.structural_zero),
         sink_components=comps.sink_count,
         sink_sets=tuple(sorted(comps.members(int(k)) for k in np.flatnonzero(comps.sink))),
         globally_reachable=reachable,
         condition17=cond,
-        closed_loop_eigenvalues=_readonly(closed),
-        closed_loop_roots=_readonly(np.column_stack([l1, l2])),
-        hurwitz=abscissa < 0.0,
+        closed_loop_eigenvalues=readonly(closed),
+        closed_loop_roots=readonly(np.column_stack([l1, l2])),
+        hurwitz=is_hurwitz(closed),
         spectral_abscissa=abscissa,
         tightness=tightness(l11, gains.a, cond.b_max),
         dense_check=dense,

@@ -49,17 +49,25 @@ from typing import Any
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
+import cpfkit.coordination.condition17 as eq17
 from cpfkit.coordination.closed_loop import closed_loop_matrix_exact
-from cpfkit.coordination.condition17 import condition17_from_rhs
 from cpfkit.coordination.decomposition import exact_decomposition, exact_identities
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.coordination.radii import path_radii
 from cpfkit.graph.digraph import Digraph
+from cpfkit.limits import (
+    DIRECT_BIT_LIMIT,
+    DIRECT_MAX_VEHICLES,
+    EXACT_MAX_VEHICLES,
+    ROUTH_BIT_LIMIT,
+    SPECTRUM_MAX_VEHICLES,
+)
 
 __all__ = [
     "DIRECT_BIT_LIMIT",
     "DIRECT_MAX_VEHICLES",
     "EXACT_MAX_VEHICLES",
+    "RHS_DIGITS",
     "ROUTH_BIT_LIMIT",
     "SPECTRUM_MAX_VEHICLES",
     "ExactCertificate",
@@ -70,17 +78,12 @@ __all__ = [
     "routh_first_column",
 ]
 
-#: Largest fleet the exact certificate attempts.
-EXACT_MAX_VEHICLES = 64
-#: Largest fleet for which (17)'s right-hand side is also settled from p_L11 (30 digits).
-SPECTRUM_MAX_VEHICLES = 16
-#: The Routh array gives up after producing this many bits of numerators and denominators.
-ROUTH_BIT_LIMIT = 20_000_000
-#: The direct check (assembled A_cl) runs for n up to this size ...
-DIRECT_MAX_VEHICLES = 24
-#: ... and when (2n - 1) times the bit length of the common denominator of A_cl's entries
-#: is at most this.
-DIRECT_BIT_LIMIT = 30_000
+#: Significant digits of the non-real roots of p_L11 that give the rhs of (17): far more than
+#: the 17 of a float, so the float rhs computed from them is correctly rounded.
+RHS_DIGITS = 30
+#: Iterations sympy's ``nroots`` (mpmath's polyroots) may take to reach RHS_DIGITS; when they
+#: do not suffice it raises NoConvergence rather than return fewer digits (its default is 50).
+NROOTS_MAX_STEPS = 500
 
 METHOD = ("Routh-Hurwitz on the exact characteristic polynomial "
           "(lambda + a) det(lambda (lambda + a) I + b L11) of A_cl (eq. 20)")
@@ -179,7 +182,7 @@ def _l11_charpoly(graph: Digraph) -> list[Fraction]:
     return p_L[:-1]  # p_L11(mu) = p_L(mu) / mu, by (13)
 
 
-def exact_condition17_rhs(graph: Digraph, digits: int = 30) -> tuple[bool, float]:
+def exact_condition17_rhs(graph: Digraph, digits: int = RHS_DIGITS) -> tuple[bool, float]:
     """Whether every eigenvalue of L11 is real (exact), and ``max Im(mu)^2/Re(mu)`` to ``digits``.
 
     Real roots are counted exactly on each squarefree factor of ``p_L11``;
@@ -204,10 +207,11 @@ def exact_condition17_rhs(graph: Digraph, digits: int = 30) -> tuple[bool, float
         if real == factor.degree():
             continue
         all_real = False
-        roots = sorted(factor.nroots(n=digits, maxsteps=500), key=lambda z: abs(sp.im(z)))
+        roots = sorted(factor.nroots(n=digits, maxsteps=NROOTS_MAX_STEPS),
+                       key=lambda z: abs(sp.im(z)))
         for z in roots[real:]:
             re, im = sp.re(z), sp.im(z)
-            rhs = max(rhs, math.inf if re <= 0 else float(im**2 / re))
+            rhs = max(rhs, math.inf if re <= 0 else float(eq17.root_condition_ratio(re, im)))
     return all_real, rhs
 
 
@@ -329,7 +333,7 @@ def exact_certificate(graph: Digraph, gains: CoordinationGains,
     real = rhs = b_max = a_min = None
     if n <= SPECTRUM_MAX_VEHICLES:
         real, rhs = exact_condition17_rhs(graph)
-        limits = condition17_from_rhs(rhs, gains.a, gains.b)
+        limits = eq17.condition17_from_rhs(rhs, gains.a, gains.b)
         b_max, a_min = limits.b_max, limits.a_min
     else:
         reasons.append(f"rhs of (17) not refined: n = {n} > {SPECTRUM_MAX_VEHICLES}")

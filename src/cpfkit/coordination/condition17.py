@@ -1,6 +1,9 @@
 """Condition (17) of Proposition 2, its admissible gain ranges and its symbolic derivation.
 
-(17): ``a^2 / b > max_{0 != mu in sigma(L)} Im(mu)^2 / Re(mu)``.
+(17): ``a^2 / b > max_{0 != mu in sigma(L)} Im(mu)^2 / Re(mu)``, written once in
+:func:`root_condition_ratio` (the eigenvalue's term), :func:`condition17_gap`
+(the inequality without division), :func:`b_max_of` and :func:`a_min_of` (its
+solutions for b and a). Claim C3 proves those four functions.
 
 For ``Re(mu) > 0`` the two roots of ``lambda^2 + a lambda + b mu`` have negative
 real parts exactly when ``a^2 Re(mu) > b Im(mu)^2`` (derived in
@@ -28,12 +31,16 @@ __all__ = [
     "Condition17",
     "RootConditionDerivation",
     "Tightness",
+    "a_min_of",
     "abscissa_sweep",
+    "b_max_of",
     "condition17",
     "condition17_from_rhs",
+    "condition17_gap",
     "condition17_margin",
     "derive_root_condition",
     "im2_over_re",
+    "root_condition_ratio",
     "tightness",
 ]
 
@@ -41,24 +48,60 @@ __all__ = [
 TIGHTNESS_STEP = 1e-6
 
 
+def root_condition_ratio(mu_re: Any, mu_im: Any) -> Any:
+    """``Im(mu)^2 / Re(mu)`` of one eigenvalue with ``Re(mu) > 0``: its term in (17).
+
+    This is the one place where (17) is written. Everything that decides (17)
+    calls it: :func:`im2_over_re` (hence :func:`condition17`, the eigen
+    report and the link-failure analysis) and the exact certificate. Claim C3
+    proves it, through :func:`condition17_gap`, :func:`b_max_of` and
+    :func:`a_min_of`, to be the stability condition of
+    ``lambda^2 + a lambda + b mu``. Written as ``(Im/Re) Im``, which works for
+    numbers, numpy arrays and sympy expressions and overflows no sooner than
+    the result.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> root_condition_ratio(sp.Rational(3, 2), sp.sqrt(3) / 2)  # L (21): mu = 3/2 + i sqrt(3)/2
+    1/2
+    """
+    return (mu_im / mu_re) * mu_im
+
+
+def condition17_gap(a: Any, b: Any, ratio: Any) -> Any:
+    """``a^2 - b ratio``: (17) ``a^2 / b > ratio`` holds exactly when this is > 0 (b > 0).
+
+    Free of divisions, so that exact rationals decide (17) with no rounding.
+    """
+    return a * a - b * ratio
+
+
+def b_max_of(a: Any, ratio: Any) -> Any:
+    """``a^2 / ratio``: (17) holds for ``0 < b < b_max`` (``ratio > 0``)."""
+    return a * (a / ratio)
+
+
+def a_min_of(b: Any, ratio: Any, sqrt: Any = np.sqrt) -> Any:
+    """``sqrt(b ratio)``: (17) holds for ``a > a_min``."""
+    return sqrt(b * ratio)
+
+
 def condition17_margin(a: Any, b: Any, mu_re: Any, mu_im: Any) -> Any:
     """``a^2/b - Im(mu)^2/Re(mu)``: (17) for one eigenvalue holds when this is > 0.
-
-    Written once for numbers and sympy expressions.
 
     Examples
     --------
     >>> condition17_margin(2, 1, 1.5, 0.75 ** 0.5)
     3.5
     """
-    return a**2 / b - mu_im**2 / mu_re
+    return condition17_gap(a, b, root_condition_ratio(mu_re, mu_im)) / b
 
 
 def im2_over_re(mu: np.ndarray) -> np.ndarray:
-    """``Im(mu)^2 / Re(mu)`` per eigenvalue: 0 for real ``mu > 0``, ``inf`` when ``Re(mu) <= 0``.
+    """:func:`root_condition_ratio` per eigenvalue: 0 for real ``mu > 0``, ``inf`` if ``Re <= 0``.
 
-    Computed as ``(Im/Re) Im`` so that no NaN arises (0/0 cannot occur: real
-    ``mu`` give exactly 0).
+    No NaN arises (0/0 cannot occur: real ``mu`` give exactly 0).
 
     Examples
     --------
@@ -70,7 +113,7 @@ def im2_over_re(mu: np.ndarray) -> np.ndarray:
     out = np.full(mu.shape, np.inf)
     good = re > 0
     with np.errstate(over="ignore", under="ignore"):
-        out[good] = np.abs(im[good] / re[good]) * np.abs(im[good])
+        out[good] = root_condition_ratio(re[good], im[good])
     return out
 
 
@@ -135,9 +178,10 @@ def condition17_from_rhs(rhs: float, a: float, b: float,
     a64, b64 = np.float64(a), np.float64(b)
     with np.errstate(over="ignore", under="ignore"):
         lhs = float(a64 * (a64 / b64))
-        b_max = math.inf if rhs == 0 else float(a64 * (a64 / np.float64(rhs)))
-        a_min = float(np.sqrt(b64 * np.float64(rhs)))
-    holds = math.isfinite(rhs) and Fraction(float(a)) ** 2 > Fraction(float(b)) * Fraction(rhs)
+        b_max = math.inf if rhs == 0 else float(b_max_of(a64, np.float64(rhs)))
+        a_min = float(a_min_of(b64, np.float64(rhs)))
+    holds = math.isfinite(rhs) and condition17_gap(
+        Fraction(float(a)), Fraction(float(b)), Fraction(rhs)) > 0
     return Condition17(lhs, float(rhs), holds, b_max, a_min, critical)
 
 

@@ -16,20 +16,31 @@ rational L):
 
 When no globally reachable vertex exists the same construction still gives
 (13)-(14), but L11 is singular (it keeps the other zeros of L).
+
+The construction is written once (:func:`_eqs12_13`) over a number domain:
+floating point (numpy, :func:`decomposition`) and exact rationals
+(``DomainMatrix`` over QQ, :func:`exact_decomposition`). A domain supplies
+the Laplacian, the left null vector of the sink block and the matrix
+operations; ``F1`` and ``F2`` are formed as
+``(I - e_k beta^T / beta_k)[:, others]`` and ``(I - 1 beta^T)[others, :]``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
+from cpfkit._arrays import readonly
 from cpfkit.errors import GraphError
 from cpfkit.graph.digraph import Digraph
-from cpfkit.graph.spectrum import block_matrix, block_structure
+from cpfkit.graph.spectrum import block_structure
+from cpfkit.limits import DENSE_MAX_VEHICLES
 
 __all__ = [
     "DENSE_MAX_VEHICLES",
@@ -40,14 +51,6 @@ __all__ = [
     "exact_identities",
     "identity_residuals",
 ]
-
-#: Largest n for which dense n x n matrices (F, A_cl, ...) are formed.
-DENSE_MAX_VEHICLES = 2000
-
-
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
 
 
 @dataclass(frozen=True)
@@ -76,20 +79,142 @@ class Decomposition:
     pivot: int
 
 
-def _sink_and_pivot(graph: Digraph) -> tuple[np.ndarray, np.ndarray]:
-    """Members of the first sink component and its dense block L_SS."""
+class _Float:
+    """Floating point: numpy arrays; the null vector from an SVD."""
+
+    @staticmethod
+    def laplacian(graph: Digraph) -> np.ndarray:
+        return np.array(graph.laplacian())
+
+    @staticmethod
+    def left_null_vector(L: np.ndarray, members: list[int]) -> Sequence[Any]:
+        if len(members) == 1:
+            return np.ones(1)
+        _, _, vh = scipy.linalg.svd(L[np.ix_(members, members)].T)
+        return vh[-1]
+
+    @staticmethod
+    def sum(values: np.ndarray) -> float:
+        return values.sum()
+
+    @staticmethod
+    def column(values: Sequence[Any]) -> np.ndarray:
+        return np.asarray(values, dtype=np.float64).reshape(-1, 1)
+
+    @staticmethod
+    def zero() -> float:
+        return 0.0
+
+    @staticmethod
+    def eye(n: int) -> np.ndarray:
+        return np.eye(n)
+
+    @staticmethod
+    def extract(M: np.ndarray, rows: list[int], cols: list[int]) -> np.ndarray:
+        return M[np.ix_(rows, cols)]
+
+    @staticmethod
+    def matmul(*factors: np.ndarray) -> np.ndarray:
+        out = factors[0]
+        for f in factors[1:]:
+            out = out @ f
+        return out
+
+    @staticmethod
+    def hstack(*blocks: np.ndarray) -> np.ndarray:
+        return np.hstack(blocks)
+
+    @staticmethod
+    def vstack(*blocks: np.ndarray) -> np.ndarray:
+        return np.vstack(blocks)
+
+
+class _Rational:
+    """Exact rationals: sympy ``DomainMatrix`` over QQ (dense); an exact null space."""
+
+    QQ = sp.QQ
+
+    @classmethod
+    def laplacian(cls, graph: Digraph) -> DomainMatrix:
+        return DomainMatrix.from_Matrix(graph.laplacian_exact()).convert_to(cls.QQ)
+
+    @staticmethod
+    def left_null_vector(L: DomainMatrix, members: list[int]) -> Sequence[Any]:
+        null = L.extract(members, members).transpose().nullspace()
+        if null.shape[0] != 1:  # pragma: no cover - a strongly connected sink has a simple 0
+            raise GraphError("the sink component's Laplacian block does not have a simple zero")
+        return null.to_list()[0]
+
+    @classmethod
+    def sum(cls, values: Sequence[Any]) -> Any:
+        return sum(values, cls.QQ.zero)
+
+    @classmethod
+    def column(cls, values: Sequence[Any]) -> DomainMatrix:
+        return DomainMatrix([[cls.QQ.convert(v)] for v in values], (len(values), 1), cls.QQ)
+
+    @classmethod
+    def zero(cls) -> Any:
+        return cls.QQ.zero
+
+    @classmethod
+    def eye(cls, n: int) -> DomainMatrix:
+        return DomainMatrix.eye(n, cls.QQ).to_dense()
+
+    @staticmethod
+    def extract(M: DomainMatrix, rows: list[int], cols: list[int]) -> DomainMatrix:
+        return M.extract(rows, cols)
+
+    @staticmethod
+    def matmul(*factors: DomainMatrix) -> DomainMatrix:
+        out = factors[0]
+        for f in factors[1:]:
+            out = out * f
+        return out
+
+    @staticmethod
+    def hstack(first: DomainMatrix, *others: DomainMatrix) -> DomainMatrix:
+        return first.hstack(*others)
+
+    @staticmethod
+    def vstack(first: DomainMatrix, *others: DomainMatrix) -> DomainMatrix:
+        return first.vstack(*others)
+
+
+def _sink_members(graph: Digraph) -> list[int]:
+    """0-based vertices (ascending) of the first sink component of the condensation."""
     structure = block_structure(graph)
     sink = int(np.flatnonzero(structure.components.sink)[0])
-    return structure.members(sink), block_matrix(graph, structure, sink)
+    return [int(v) for v in structure.members(sink)]
 
 
-def _frames(beta: np.ndarray, pivot: int) -> tuple[np.ndarray, np.ndarray]:
-    n = beta.size
-    others = np.delete(np.arange(n), pivot)
-    F1 = np.eye(n)[:, others]
-    F1[pivot, :] = -beta[others] / beta[pivot]
-    F2 = (np.eye(n) - np.outer(np.ones(n), beta))[others, :]
-    return F1, F2
+def _eqs12_13(graph: Digraph, lib: Any) -> tuple[Any, Any, Any, Any, Any, Any, Any, int]:
+    """Eqs. (12)-(13) once, in the number domain ``lib``: ``L, F, F^-1, beta, F1, F2, L11, k``.
+
+    ``beta`` is an ``(n, 1)`` column. See the module notes for the construction.
+    """
+    n = graph.n
+    L = lib.laplacian(graph)
+    members = _sink_members(graph)
+    local = lib.left_null_vector(L, members)
+    total = lib.sum(local)  # beta^T 1 = 1
+    values = [lib.zero()] * n
+    for v, x in zip(members, local, strict=True):
+        values[v] = x / total
+    pivot = max(members, key=lambda v: (values[v], -v))  # largest beta_k, then smallest k
+    beta = lib.column(values)
+    beta_T = beta.transpose()
+    I = lib.eye(n)
+    ones = lib.column([1] * n)
+    everything = list(range(n))
+    others = [i for i in everything if i != pivot]
+    e_k = lib.extract(I, everything, [pivot])
+    F1 = lib.extract(I - lib.matmul(e_k, beta_T / values[pivot]), everything, others)
+    F2 = lib.extract(I - lib.matmul(ones, beta_T), others, everything)
+    F = lib.hstack(ones, F1)
+    F_inv = lib.vstack(beta_T, F2)
+    L11 = lib.matmul(F2, L, F1)
+    return L, F, F_inv, beta, F1, F2, L11, pivot
 
 
 def decomposition(graph: Digraph) -> Decomposition:
@@ -110,22 +235,9 @@ def decomposition(graph: Digraph) -> Decomposition:
     if n > DENSE_MAX_VEHICLES:
         raise GraphError(f"decomposition needs dense matrices: n must be <= "
                          f"{DENSE_MAX_VEHICLES}, got n = {n}")
-    members, block = _sink_and_pivot(graph)
-    if members.size == 1:
-        local = np.ones(1)
-    else:
-        _, _, vh = scipy.linalg.svd(block.T)
-        local = vh[-1]
-    local = local / local.sum()
-    beta = np.zeros(n)
-    beta[members] = local
-    pivot = int(members[np.argmax(local)])
-    F1, F2 = _frames(beta, pivot)
-    L = np.array(graph.laplacian())
-    F = np.column_stack([np.ones(n), F1])
-    F_inv = np.vstack([beta[None, :], F2])
-    L11 = F2 @ L @ F1
-    return Decomposition(*(_readonly(x) for x in (L, F, F_inv, beta, F1, F2, L11)), pivot)
+    L, F, F_inv, beta, F1, F2, L11, pivot = _eqs12_13(graph, _Float)
+    arrays = (L, F, F_inv, beta.reshape(n), F1, F2, L11)
+    return Decomposition(*(readonly(x, copy=False) for x in arrays), pivot)
 
 
 def identity_residuals(d: Decomposition) -> dict[str, float]:
@@ -184,34 +296,7 @@ def exact_decomposition(graph: Digraph) -> ExactDecomposition:
     [1, -1],
     [1,  2]]))
     """
-    n = graph.n
-    QQ = sp.QQ
-    L = DomainMatrix.from_Matrix(graph.laplacian_exact()).convert_to(QQ)
-    structure = block_structure(graph)
-    sink = int(np.flatnonzero(structure.components.sink)[0])
-    members = [int(v) for v in structure.members(sink)]
-    L_SS = L.extract(members, members)
-    null = L_SS.transpose().nullspace()
-    if null.shape[0] != 1:  # pragma: no cover - a strongly connected sink has a simple 0
-        raise GraphError("the sink component's Laplacian block does not have a simple zero")
-    local = null.to_Matrix().row(0)
-    total = sum(local)
-    beta_list = [QQ(0)] * n
-    for v, x in zip(members, local, strict=True):
-        beta_list[v] = QQ.convert(x / total)
-    pivot = max(members, key=lambda v: (beta_list[v], -v))
-    others = [i for i in range(n) if i != pivot]
-    F1_rows = [[QQ(1) if i == c else QQ(0) for c in others] for i in range(n)]
-    F1_rows[pivot] = [-beta_list[c] / beta_list[pivot] for c in others]
-    F2_rows = [[(QQ(1) if r == c else QQ(0)) - beta_list[c] for c in range(n)] for r in others]
-    F1 = DomainMatrix(F1_rows, (n, n - 1), QQ)
-    F2 = DomainMatrix(F2_rows, (n - 1, n), QQ)
-    ones = DomainMatrix([[QQ(1)] for _ in range(n)], (n, 1), QQ)
-    beta = DomainMatrix([[b] for b in beta_list], (n, 1), QQ)
-    F = ones.hstack(F1) if n > 1 else ones
-    F_inv = beta.transpose().vstack(F2) if n > 1 else beta.transpose()
-    L11 = F2 * L * F1 if n > 1 else DomainMatrix.zeros((0, 0), QQ)
-    return ExactDecomposition(L, F, F_inv, beta, F1, F2, L11, pivot)
+    return ExactDecomposition(*_eqs12_13(graph, _Rational))
 
 
 def exact_identities(d: ExactDecomposition) -> dict[str, bool]:

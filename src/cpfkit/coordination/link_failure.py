@@ -29,11 +29,9 @@ from cpfkit.graph.spectrum import (
     dense_block_spectrum,
     laplacian_spectrum,
 )
+from cpfkit.limits import LINK_FAILURE_WORK_LIMIT
 
 __all__ = ["LINK_FAILURE_WORK_LIMIT", "LinkFailure", "LinkFailureReport", "link_failures"]
-
-#: Largest sum of k^3 (k = size of the block of the removed edge's tail) analysed.
-LINK_FAILURE_WORK_LIMIT = 5e9
 
 
 @dataclass(frozen=True)

@@ -23,18 +23,15 @@ import numpy as np
 import scipy.sparse as sps
 import sympy as sp
 
+from cpfkit._arrays import readonly
 from cpfkit.errors import GraphError
 from cpfkit.graph.entries import label, matrix_entries, show_entry, weight_values
+from cpfkit.limits import REPR_EDGES
 
 __all__ = ["Digraph", "laplacian_from_weighted_edges"]
 
 #: Relative tolerance on the row sums of a floating-point Laplacian.
 ROW_SUM_RTOL = 1e-12
-
-
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
 
 
 def laplacian_from_weighted_edges(n: int, edges: Iterable[tuple[int, int]],
@@ -157,8 +154,8 @@ class Digraph:
                 raise GraphError("graph.exact_weights must be one positive Fraction per edge")
             exact = tuple(exact[k] for k in order)
         object.__setattr__(self, "n", int(n))
-        object.__setattr__(self, "edges", _readonly(edges[order].copy()))
-        object.__setattr__(self, "weights", _readonly(weights[order].copy()))
+        object.__setattr__(self, "edges", readonly(edges[order]))
+        object.__setattr__(self, "weights", readonly(weights[order]))
         object.__setattr__(self, "exact_weights", exact)
 
     # ------------------------------------------------------------------ constructors
@@ -364,12 +361,12 @@ are rejected), got -1
             return sps.csr_array((self.weights, cols, indptr), shape=(self.n, self.n))
         A = np.zeros((self.n, self.n))
         A[rows, cols] = self.weights
-        return _readonly(A)
+        return readonly(A, copy=False)
 
     def out_degree(self) -> np.ndarray:
         """Weighted out-degrees ``|J_i|`` (the diagonal of ``D``), read-only."""
-        return _readonly(np.bincount(self.edges[:, 0] - 1, weights=self.weights,
-                                     minlength=self.n).astype(np.float64))
+        return readonly(np.bincount(self.edges[:, 0] - 1, weights=self.weights,
+                                    minlength=self.n), np.float64, copy=False)
 
     def laplacian(self, sparse: bool = False) -> np.ndarray | sps.csr_array:
         """``L = D - A`` with the out-degree ``D`` (Section III-A), dense read-only or CSR."""
@@ -378,7 +375,7 @@ are rejected), got -1
             return L.tocsr()
         L = -np.array(self.adjacency())
         L[np.arange(self.n), np.arange(self.n)] = self.out_degree()
-        return _readonly(L + 0.0)
+        return readonly(L + 0.0, copy=False)
 
     def laplacian_exact(self) -> sp.Matrix:
         """``L = D - A`` as a sympy matrix of exact rationals."""
@@ -433,8 +430,8 @@ are rejected), got -1
         return hash((self.n, self.edges.tobytes(), self.exact_weight_values()))
 
     def __repr__(self) -> str:
-        shown = self.edge_list()[:8]
-        more = ", ..." if self.m > 8 else ""
+        shown = self.edge_list()[:REPR_EDGES]
+        more = ", ..." if self.m > REPR_EDGES else ""
         body = ", ".join(f"[{i}, {j}]" for i, j in shown)
         return f"Digraph(n={self.n}, edges=[{body}{more}])"
 

@@ -21,6 +21,7 @@ import sympy as sp
 from scipy.sparse.csgraph import connected_components
 from sympy.polys.matrices import DomainMatrix
 
+from cpfkit._arrays import readonly
 from cpfkit.graph.digraph import Digraph
 
 __all__ = [
@@ -77,14 +78,16 @@ def strong_components(graph: Digraph) -> Components:
     heads = labels[graph.edges[:, 1] - 1]
     sink = np.ones(count, dtype=bool)
     sink[tails[tails != heads]] = False
-    labels = labels.astype(np.int64)
-    labels.flags.writeable = False
-    sink.flags.writeable = False
-    return Components(int(count), labels, sink)
+    return Components(int(count), readonly(labels, np.int64, copy=False),
+                      readonly(sink, copy=False))
 
 
-def globally_reachable_vertices(graph: Digraph) -> tuple[int, ...]:
+def globally_reachable_vertices(graph: Digraph,
+                                components: Components | None = None) -> tuple[int, ...]:
     """The globally reachable vertices (1-based, ascending); empty when there is none.
+
+    They are the members of the only sink component, when there is one.
+    ``components`` are the SCCs of ``graph`` when the caller has them already.
 
     Examples
     --------
@@ -95,7 +98,7 @@ def globally_reachable_vertices(graph: Digraph) -> tuple[int, ...]:
     >>> globally_reachable_vertices(Digraph.from_edges([[1, 2], [1, 3]]))
     ()
     """
-    comps = strong_components(graph)
+    comps = components if components is not None else strong_components(graph)
     if comps.sink_count != 1:
         return ()
     return comps.members(int(np.flatnonzero(comps.sink)[0]))

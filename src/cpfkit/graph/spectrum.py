@@ -26,16 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
+from cpfkit._arrays import readonly
 from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import Components, strong_components
 
 __all__ = ["BlockStructure", "LaplacianSpectrum", "block_eigenvalues", "block_matrix",
-           "block_structure", "dense_block_spectrum", "laplacian_spectrum", "sort_eigenvalues"]
-
-
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
+           "block_structure", "dense_block_spectrum", "l11_eigenvalues", "laplacian_spectrum",
+           "sort_eigenvalues"]
 
 
 def sort_eigenvalues(values: np.ndarray) -> np.ndarray:
@@ -104,9 +101,8 @@ def block_structure(graph: Digraph) -> BlockStructure:
     intra_starts = np.concatenate(
         [[0], np.cumsum(np.bincount(labels[tails[idx]], minlength=comps.count))])
     external_out = np.bincount(tails[~inside], minlength=graph.n)
-    return BlockStructure(comps, _readonly(vertices), _readonly(starts), _readonly(position),
-                          _readonly(idx), _readonly(intra_starts), _readonly(external_out),
-                          graph.out_degree())
+    fresh = (vertices, starts, position, idx, intra_starts, external_out)
+    return BlockStructure(comps, *(readonly(x, copy=False) for x in fresh), graph.out_degree())
 
 
 def block_matrix(graph: Digraph, structure: BlockStructure, component: int,
@@ -226,10 +222,24 @@ class LaplacianSpectrum:
     @property
     def l11_eigenvalues(self) -> np.ndarray:
         """sigma(L11) of eq. (13): the spectrum of L with one zero removed."""
-        zeros = np.flatnonzero(self.structural_zero)
-        keep = np.ones(self.eigenvalues.size, dtype=bool)
-        keep[zeros[:1]] = False
-        return self.eigenvalues[keep]
+        return l11_eigenvalues(self.eigenvalues, self.structural_zero)
+
+
+def l11_eigenvalues(eigenvalues: np.ndarray, structural_zero: np.ndarray) -> np.ndarray:
+    """sigma(L11) of eq. (13): ``eigenvalues`` of L without the first structural zero.
+
+    By (13), ``F^-1 L F = diag(0, L11)``: L11 has the eigenvalues of L but one
+    0, which is an exact (structural) zero of a sink component. With several
+    sink components the other zeros stay (L11 is then singular).
+
+    Examples
+    --------
+    >>> l11_eigenvalues(np.array([0.0, 0.0, 2.0]), np.array([True, True, False])).tolist()
+    [0.0, 2.0]
+    """
+    keep = np.ones(eigenvalues.size, dtype=bool)
+    keep[np.flatnonzero(structural_zero)[:1]] = False
+    return eigenvalues[keep]
 
 
 def laplacian_spectrum(graph: Digraph, structure: BlockStructure | None = None
@@ -266,5 +276,6 @@ def laplacian_spectrum(graph: Digraph, structure: BlockStructure | None = None
             zero[lo:hi] = False
             zero[lo + hits[0]] = True
     order = np.lexsort((values.imag, values.real))
-    return LaplacianSpectrum(_readonly(values[order]), _readonly(owner[order]),
-                             _readonly(zero[order]), structure)
+    return LaplacianSpectrum(readonly(values[order], copy=False),
+                             readonly(owner[order], copy=False),
+                             readonly(zero[order], copy=False), structure)

@@ -18,6 +18,10 @@ from cpfkit.reports.figures import Trajectory, heading_marker, plot_paths, robot
 
 __all__ = ["animation_frames", "write_animation"]
 
+#: Palette size of each GIF frame (GIF allows 256): the few line colours and their
+#: anti-aliased edges fit, and the file stays small.
+GIF_COLORS = 64
+
 
 def animation_frames(result: Trajectory, frames: int) -> np.ndarray:
     """Sample indices of the frames: evenly spaced in time, first and last sample included."""
@@ -91,7 +95,8 @@ def write_animation(result: Trajectory, path: str | Path, *, frames: int = 120,
         for artist in draw(int(k)):
             ax.draw_artist(artist)
         rgba = np.asarray(canvas.buffer_rgba())
-        images.append(PILImage.fromarray(rgba[..., :3]).quantize(colors=64, method=2))
+        frame = PILImage.fromarray(rgba[..., :3])
+        images.append(frame.quantize(colors=GIF_COLORS, method=PILImage.Quantize.FASTOCTREE))
     out = Path(path)
     images[0].save(out, format="GIF", save_all=True, append_images=images[1:],
                    duration=round(1000 / fps), loop=0)

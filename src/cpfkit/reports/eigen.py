@@ -2,43 +2,57 @@
 
 The three formats show the same rows. JSON holds full precision; infinity is
 the string ``"inf"`` and there is never a NaN. Text and Markdown round to six
-significant digits and drop imaginary parts below ``1e-12 |z|``.
+significant digits and drop imaginary parts below ``1e-12 |z|``
+(:data:`IMAG_RTOL`).
+
+Text and Markdown are one layout rendered twice: :func:`eigen_layout` builds
+the :class:`Section` list (titles, key/value lines, tables) from the report,
+and :func:`layout_text` and :func:`layout_markdown` write it out.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
-from cpfkit.coordination.analysis import DENSE_CHECK_MAX_VEHICLES, EigenReport
-from cpfkit.coordination.certificate import (
-    DIRECT_MAX_VEHICLES,
-    ROUTH_BIT_LIMIT,
-    SPECTRUM_MAX_VEHICLES,
-)
+from cpfkit.coordination.analysis import EigenReport
+from cpfkit.coordination.certificate import RHS_DIGITS
 from cpfkit.coordination.condition17 import im2_over_re
 from cpfkit.errors import CpfkitError
+from cpfkit.limits import (
+    DENSE_CHECK_MAX_VEHICLES,
+    DENSE_LAPLACIAN_MAX,
+    DIRECT_MAX_VEHICLES,
+    EDGES_LISTED_MAX,
+    POLYNOMIAL_SHOWN_MAX,
+    ROUTH_BIT_LIMIT,
+    SHOW_ALL_MAX,
+    SHOWN_ROWS,
+    SINK_MEMBERS_LISTED,
+    SINK_SETS_LISTED,
+    SPECTRUM_MAX_VEHICLES,
+)
+from cpfkit.reports.document import Table
 
-__all__ = ["DENSE_LAPLACIAN_MAX", "EIGENVALUE_HEADER", "LINK_FAILURE_HEADER", "eigen_report_dict",
-           "eigen_verdict", "eigenvalue_rows", "exact_rows", "format_eigen_report",
-           "link_failure_rows", "sink_sets_text", "summary_rows"]
+__all__ = ["DENSE_LAPLACIAN_MAX", "EIGENVALUE_HEADER", "LINK_FAILURE_HEADER", "Matrix",
+           "ReportLayout", "Section", "eigen_layout", "eigen_report_dict", "eigen_verdict",
+           "eigenvalue_rows", "exact_rows", "format_eigen_report", "layout_markdown",
+           "layout_text", "link_failure_rows", "sink_sets_text", "summary_rows"]
 
 #: Columns of :func:`eigenvalue_rows`.
 EIGENVALUE_HEADER = ("k", "mu", "Im^2/Re", "lambda_1", "lambda_2")
 #: Columns of :func:`link_failure_rows`.
 LINK_FAILURE_HEADER = ("edge", "reachable", "max Im^2/Re", "b_max", "(17)", "coordinated")
-
-#: Up to this n, JSON gives L as a dense list of rows; beyond, as 1-based COO triplets.
-DENSE_LAPLACIAN_MAX = 500
-#: Up to this n the text shows L and every eigenvalue row.
-SHOW_ALL_MAX = 12
-#: Rows of the eigenvalue table shown for larger fleets (the largest Im^2/Re first).
-SHOWN_ROWS = 12
+#: Text and Markdown drop an imaginary (or real) part below this times ``max(1, |z|)``
+#: (``|z|`` for the real part): LAPACK leaves ~1e-16 |z| where the exact part is 0.
+IMAG_RTOL = 1e-12
 
 
 # --------------------------------------------------------------------------- numbers
@@ -64,10 +78,10 @@ def _fmt(x: float) -> str:
 
 def _cfmt(z: complex) -> str:
     z = complex(z)
-    if abs(z.imag) <= 1e-12 * max(1.0, abs(z)):
+    if abs(z.imag) <= IMAG_RTOL * max(1.0, abs(z)):
         return _fmt(z.real)
     sign = "-" if z.imag < 0 else "+"
-    if abs(z.real) <= 1e-12 * abs(z):
+    if abs(z.real) <= IMAG_RTOL * abs(z):
         return f"{'-' if z.imag < 0 else ''}{_fmt(abs(z.imag))}j"
     return f"{_fmt(z.real)} {sign} {_fmt(abs(z.imag))}j"
 
@@ -84,6 +98,27 @@ def _edges(edges: Sequence[tuple[int, int]]) -> str:
     return ", ".join(f"{i}:{j}" for i, j in edges) if edges else "none"
 
 
+def rational_text(x: Fraction) -> str:
+    """An exact rational as ``"p/q"`` (or ``"p"``), in hexadecimal beyond Python's digit limit.
+
+    Python refuses to print integers of more than ``sys.get_int_max_str_digits()``
+    decimal digits (4300 by default); an exact certificate for float gains can
+    reach such denominators. Those are written ``"0x.../0x..."``, still exact
+    (``int(s, 16)``), rather than raising.
+
+    Examples
+    --------
+    >>> rational_text(Fraction(-3, 4)), rational_text(Fraction(2, 2**20000))[:12]
+    ('-3/4', '0x1/0x800000')
+    """
+    limit = sys.get_int_max_str_digits()
+    parts = (x.numerator, x.denominator)
+    if limit and any(v.bit_length() > 3.3 * limit for v in parts):
+        p, q = (f"{'-' if v < 0 else ''}0x{abs(v):x}" for v in parts)
+        return p if x.denominator == 1 else f"{p}/{q}"
+    return str(x)
+
+
 def _poly(coeffs: Sequence[Fraction]) -> str:
     deg = len(coeffs) - 1
     terms = []
@@ -93,7 +128,7 @@ def _poly(coeffs: Sequence[Fraction]) -> str:
         power = deg - k
         mono = "" if power == 0 else ("lambda" if power == 1 else f"lambda^{power}")
         mag = abs(c)
-        body = str(mag) if (mag != 1 or not mono) else ""
+        body = rational_text(mag) if (mag != 1 or not mono) else ""
         body = f"{body} {mono}".strip() if body and mono else (body or mono)
         terms.append(("- " if c < 0 else "+ ") + body)
     text = " ".join(terms)
@@ -167,9 +202,10 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
             "max_vehicles": e.max_vehicles, "hurwitz": e.hurwitz,
             "unstable_roots": e.unstable_roots, "zero_multiplicity": e.zero_multiplicity,
             "characteristic_polynomial": (None if e.characteristic_polynomial is None else
-                                          [str(x) for x in e.characteristic_polynomial]),
+                                          [rational_text(x) for x in
+                                           e.characteristic_polynomial]),
             "routh_first_column": (None if e.routh_first_column is None else
-                                   [str(x) for x in e.routh_first_column]),
+                                   [rational_text(x) for x in e.routh_first_column]),
             "identities": e.identities, "spectrum_identity": e.spectrum_identity,
             "real_spectrum": e.real_spectrum,
             "rhs": None if e.rhs is None else _num(e.rhs),
@@ -277,10 +313,11 @@ def exact_rows(report: EigenReport) -> list[tuple[str, str]]:
     rows = [("n - rank(L) over the rationals", str(e.zero_multiplicity))]
     chi = e.characteristic_polynomial or ()
     rows.append(("characteristic polynomial of A_cl",
-                 _poly(chi) if len(chi) <= 16 else f"degree {len(chi) - 1} (in --format json)"))
+                 _poly(chi) if len(chi) <= POLYNOMIAL_SHOWN_MAX
+                 else f"degree {len(chi) - 1} (in --format json)"))
     if e.routh_first_column is not None:
         col = e.routh_first_column
-        shown = ", ".join(str(x) for x in col) if len(col) <= 16 else \
+        shown = ", ".join(rational_text(x) for x in col) if len(col) <= POLYNOMIAL_SHOWN_MAX else \
             f"{len(col)} entries, {sum(x > 0 for x in col)} positive"
         rows.append(("Routh first column", shown))
     rows.append(("exact verdict", "n/a" if e.hurwitz is None else
@@ -292,7 +329,7 @@ def exact_rows(report: EigenReport) -> list[tuple[str, str]]:
     if e.rhs is not None:
         rows.append(("every eigenvalue of L real (exact count)",
                      "yes" if e.real_spectrum else "no"))
-        rows.append(("(17) rhs from 30-digit roots of p_L11", _fmt(e.rhs)))
+        rows.append((f"(17) rhs from {RHS_DIGITS}-digit roots of p_L11", _fmt(e.rhs)))
         rows.append(("b_max / a_min from it", f"{_fmt(e.b_max)} / {_fmt(e.a_min)}"))
     rows.append(("identities (13)-(14) exactly", _yes(e.identities)))
     rows.append(("charpoly of assembled A_cl equals it", _yes(e.spectrum_identity)))
@@ -312,7 +349,7 @@ def link_failure_rows(report: EigenReport) -> list[tuple[str, ...]]:
              _yes(f.holds), "yes" if f.stable else "NO (critical)") for f in lf.failures]
 
 
-def sink_sets_text(report: EigenReport, limit: int = 8) -> str:
+def sink_sets_text(report: EigenReport, limit: int = SINK_SETS_LISTED) -> str:
     """The sink components as ``{1, 2}, {3, 4}`` (the first ``limit``, then a count).
 
     Examples
@@ -323,8 +360,9 @@ def sink_sets_text(report: EigenReport, limit: int = 8) -> str:
     '{1, 2}, {3, 4}'
     """
     def one(members: tuple[int, ...]) -> str:
-        shown = ", ".join(str(v) for v in members[:12])
-        return "{" + shown + (f", ... ({len(members)} vertices)" if len(members) > 12 else "") + "}"
+        shown = ", ".join(str(v) for v in members[:SINK_MEMBERS_LISTED])
+        more = f", ... ({len(members)} vertices)" if len(members) > SINK_MEMBERS_LISTED else ""
+        return "{" + shown + more + "}"
 
     sets = report.sink_sets
     text = ", ".join(one(m) for m in sets[:limit])
@@ -353,6 +391,96 @@ def eigen_verdict(report: EigenReport, exit_code: bool = True) -> str:
     return text + (" (exit 0)" if report.coordinated else " (exit 1)")
 
 
+# --------------------------------------------------------------------------- section model
+@dataclass(frozen=True)
+class Matrix:
+    """A matrix of formatted cells under a caption (L in the text view of small fleets)."""
+
+    caption: str
+    cells: tuple[tuple[str, ...], ...]
+
+
+@dataclass(frozen=True)
+class Section:
+    """One section of the text and Markdown views of an eigen report.
+
+    Attributes
+    ----------
+    title : str
+        ``""`` for the opening section (under the report's title).
+    caption : str
+        What the section shows, in one line (``""`` for none).
+    lines : tuple of (str, str)
+        Key/value lines.
+    blocks : tuple of Matrix or Table
+        Matrices and tables, in order.
+    notes : tuple of str
+        Remarks after the blocks.
+    """
+
+    title: str = ""
+    caption: str = ""
+    lines: tuple[tuple[str, str], ...] = ()
+    blocks: tuple[Matrix | Table, ...] = ()
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class ReportLayout:
+    """The text and Markdown views as data: a title, sections and the verdict."""
+
+    title: str
+    sections: tuple[Section, ...]
+    verdict: str
+
+
+def _laplacian_matrix(report: EigenReport) -> Matrix:
+    cells = tuple(tuple(_fmt(x) for x in row) for row in np.asarray(report.graph.laplacian()))
+    return Matrix("Laplacian L = D - A (D = out-degree)", cells)
+
+
+def eigen_layout(report: EigenReport) -> ReportLayout:
+    """Lay out ``report`` once for :func:`format_eigen_report`'s text and Markdown views.
+
+    Examples
+    --------
+    >>> from cpfkit.coordination import eigen_report
+    >>> from cpfkit.graph import Digraph
+    >>> layout = eigen_layout(eigen_report(Digraph.from_edges([[1, 2], [2, 1]]), 2, 1))
+    >>> [s.title for s in layout.sections]
+    ['', 'Eigenvalues']
+    """
+    g = report.graph
+    edges = g.edge_list()
+    opening = Section(
+        lines=(("edges i:j (vehicle i receives from j)",
+                _edges(edges) if len(edges) <= EDGES_LISTED_MAX else f"{len(edges)} edges"),),
+        blocks=((_laplacian_matrix(report),) if g.n <= SHOW_ALL_MAX else ())
+        + (Table(("quantity", "value"), tuple(summary_rows(report))),))
+    rows, hidden = eigenvalue_rows(report)
+    sections = [opening, Section(
+        "Eigenvalues", "mu in sigma(L); lambda_1,2 roots of lambda^2 + a lambda + b mu "
+                       "(eigenvalues of A_cl)",
+        blocks=(Table(EIGENVALUE_HEADER, tuple(rows)),),
+        notes=((f"... {hidden} more rows (largest Im^2/Re shown; all in --format json)",)
+               if hidden else ()))]
+    if report.exact is not None:
+        sections.append(Section("Exact certificate", report.exact.method,
+                                blocks=(Table(("item", "value"), tuple(exact_rows(report))),)))
+    lf = report.link_failures
+    if lf is not None:
+        title = "Link failures (one edge removed at a time)"
+        if lf.skipped:
+            sections.append(Section(title, notes=(lf.skipped,)))
+        else:
+            sections.append(Section(
+                title, blocks=(Table(LINK_FAILURE_HEADER, tuple(link_failure_rows(report))),),
+                notes=(f"critical links: {_edges(lf.critical)}",)))
+    return ReportLayout(f"cpfkit eigen: {g.n} vehicles, coordination by Proposition 2 "
+                        "(eqs. 12-20)",
+                        tuple(sections), eigen_verdict(report))
+
+
 # --------------------------------------------------------------------------- renderers
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]], indent: str = "  ") -> list[str]:
     widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
@@ -363,40 +491,34 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]], indent: str = "
     return lines
 
 
-def _matrix_lines(report: EigenReport) -> list[str]:
-    L = np.asarray(report.graph.laplacian())
-    cells = [[_fmt(x) for x in row] for row in L]
-    width = max(len(c) for row in cells for c in row)
-    return ["    " + "  ".join(c.rjust(width) for c in row) for row in cells]
+def _matrix_lines(matrix: Matrix, indent: str = "    ") -> list[str]:
+    width = max(len(c) for row in matrix.cells for c in row)
+    return [indent + "  ".join(c.rjust(width) for c in row) for row in matrix.cells]
 
 
-def _text(report: EigenReport) -> str:
-    g = report.graph
-    lines = [f"cpfkit eigen: coordination of {g.n} vehicles (Proposition 2, eqs. 12-20)", ""]
-    edges = g.edge_list()
-    lines.append("edges i:j (vehicle i receives from j): "
-                 + (_edges(edges) if len(edges) <= 20 else f"{len(edges)} edges"))
-    if g.n <= SHOW_ALL_MAX:
-        lines += ["Laplacian L = D - A (D = out-degree):", *_matrix_lines(report)]
-    lines.append("")
-    lines += _table(("quantity", "value"), summary_rows(report))
-    rows, hidden = eigenvalue_rows(report)
-    lines += ["", "eigenvalues: mu in sigma(L); lambda_1,2 roots of lambda^2 + a lambda + b mu "
-                  "(eigenvalues of A_cl)"]
-    lines += _table(EIGENVALUE_HEADER, rows)
-    if hidden:
-        lines.append(f"  ... {hidden} more rows (largest Im^2/Re shown; all in --format json)")
-    if report.exact is not None:
-        lines += ["", f"exact certificate: {report.exact.method}"]
-        lines += _table(("item", "value"), exact_rows(report))
-    if report.link_failures is not None:
-        lines += ["", "link failures (one edge removed at a time):"]
-        if report.link_failures.skipped:
-            lines.append(f"  {report.link_failures.skipped}")
+def _text_section(section: Section) -> list[str]:
+    lines = []
+    if section.title:
+        title = section.title[0].lower() + section.title[1:]
+        lines.append(f"{title}: {section.caption}" if section.caption else f"{title}:")
+    lines += [f"{key}: {value}" for key, value in section.lines]
+    for block in section.blocks:
+        if isinstance(block, Matrix):
+            lines += [f"{block.caption}:", *_matrix_lines(block)]
         else:
-            lines += _table(LINK_FAILURE_HEADER, link_failure_rows(report))
-            lines.append(f"  critical links: {_edges(report.link_failures.critical)}")
-    lines += ["", "verdict: " + eigen_verdict(report)]
+            if len(lines) > bool(section.title):  # a blank line after the section's own lines
+                lines.append("")
+            lines += _table(block.header, block.rows)
+    lines += [f"  {note}" for note in section.notes]
+    return lines
+
+
+def layout_text(layout: ReportLayout) -> str:
+    """The text view: the title, the sections (tables indented) and the verdict line."""
+    lines = [layout.title]
+    for section in layout.sections:
+        lines += ["", *_text_section(section)]
+    lines += ["", f"verdict: {layout.verdict}"]
     return "\n".join(lines)
 
 
@@ -408,33 +530,44 @@ def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]
             + ["| " + " | ".join(cell(c) for c in r) + " |" for r in rows])
 
 
-def _markdown(report: EigenReport) -> str:
-    g = report.graph
-    lines = [f"## cpfkit eigen: {g.n} vehicles", ""]
-    edges = g.edge_list()
-    lines.append("Edges `i:j` (vehicle i receives from j): "
-                 + (_edges(edges) if len(edges) <= 20 else f"{len(edges)} edges"))
-    lines += ["", *_md_table(("quantity", "value"), summary_rows(report)), ""]
-    rows, hidden = eigenvalue_rows(report)
-    lines += ["### Eigenvalues", "", *_md_table(EIGENVALUE_HEADER, rows)]
-    if hidden:
-        lines += ["", f"{hidden} more rows in `--format json`."]
-    if report.exact is not None:
-        lines += ["", "### Exact certificate", "", report.exact.method, "",
-                  *_md_table(("item", "value"), exact_rows(report))]
-    if report.link_failures is not None:
-        lines += ["", "### Link failures", ""]
-        if report.link_failures.skipped:
-            lines.append(report.link_failures.skipped)
+def _capital(text: str) -> str:
+    return text[:1].upper() + text[1:]
+
+
+def _md_section(section: Section) -> list[list[str]]:
+    """The paragraphs of one section (each a list of lines; blank lines go between them).
+
+    Key/value lines and notes become paragraphs, which start with a capital.
+    """
+    parts: list[list[str]] = []
+    if section.title:
+        parts.append([f"### {section.title}"])
+    if section.caption:
+        parts.append([section.caption])
+    parts += [[f"{_capital(key)}: {value}"] for key, value in section.lines]
+    for block in section.blocks:
+        if isinstance(block, Matrix):
+            parts.append([f"{block.caption}:", "", "```", *_matrix_lines(block, ""), "```"])
         else:
-            lines += [*_md_table(LINK_FAILURE_HEADER, link_failure_rows(report)),
-                      "", f"Critical links: {_edges(report.link_failures.critical)}"]
-    lines += ["", f"**Verdict:** {eigen_verdict(report)}"]
-    return "\n".join(lines)
+            parts.append(_md_table(block.header, block.rows))
+    parts += [[_capital(note)] for note in section.notes]
+    return parts
+
+
+def layout_markdown(layout: ReportLayout) -> str:
+    """The Markdown view: a level-2 title, a level-3 heading per section, the verdict in bold."""
+    parts = [[f"## {layout.title}"]]
+    for section in layout.sections:
+        parts += _md_section(section)
+    parts.append([f"**Verdict:** {layout.verdict}"])
+    return "\n\n".join("\n".join(part) for part in parts)
 
 
 def format_eigen_report(report: EigenReport, fmt: str = "text") -> str:
     """Format ``report`` as ``"text"`` (a table), ``"json"`` or ``"markdown"``.
+
+    Text and Markdown render the same :func:`eigen_layout`; JSON is
+    :func:`eigen_report_dict`.
 
     Examples
     --------
@@ -447,7 +580,7 @@ def format_eigen_report(report: EigenReport, fmt: str = "text") -> str:
     if fmt == "json":
         return json.dumps(eigen_report_dict(report), indent=2, allow_nan=False)
     if fmt == "markdown":
-        return _markdown(report)
+        return layout_markdown(eigen_layout(report))
     if fmt == "text":
-        return _text(report)
+        return layout_text(eigen_layout(report))
     raise CpfkitError(f"format must be text, json or markdown, got {fmt!r}")

@@ -72,23 +72,32 @@ class EigenPlot:
     current: Line2D
 
 
-def b_sweep_values(report: EigenData, num: int = 200) -> np.ndarray:
+#: Swept b values of the abscissa plot (a smooth curve over three decades).
+SWEEP_POINTS = 200
+#: The sweep starts this factor below min(b, b_max), two decades on the stable side ...
+SWEEP_BELOW = 100
+#: ... and ends this factor above max(b, b_max), one decade past the boundary of (17).
+SWEEP_ABOVE = 10
+
+
+def b_sweep_values(report: EigenData, num: int = SWEEP_POINTS) -> np.ndarray:
     """Log-spaced b from ``b_max / 100`` to ``10 b_max`` (or around b when b_max is infinite).
 
-    The report's b and b_max are included exactly.
+    The factors are :data:`SWEEP_BELOW` and :data:`SWEEP_ABOVE` (``b / 100`` to
+    ``100 b`` without b_max). The report's b and b_max are included exactly.
     """
     b = report.gains.b
     b_max = report.condition17.b_max
     if math.isfinite(b_max) and b_max > 0:
-        lo, hi = min(b, b_max) / 100, max(b, b_max) * 10
+        lo, hi = min(b, b_max) / SWEEP_BELOW, max(b, b_max) * SWEEP_ABOVE
     else:
-        lo, hi = b / 100, b * 100
+        lo, hi = b / SWEEP_BELOW, b * SWEEP_BELOW
     values = np.geomspace(lo, hi, num)
     extra = [b] + ([b_max] if math.isfinite(b_max) and b_max > 0 else [])
     return np.unique(np.concatenate([values, extra]))
 
 
-def plot_eigen_report(report: EigenData, num: int = 200,
+def plot_eigen_report(report: EigenData, num: int = SWEEP_POINTS,
                       figure: Figure | None = None) -> EigenPlot:
     """Draw the eigenvalues of L and A_cl and the spectral abscissa of A_cl against b.
 

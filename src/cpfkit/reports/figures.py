@@ -37,6 +37,7 @@ from matplotlib.markers import MarkerStyle
 from matplotlib.path import Path
 from matplotlib.transforms import Affine2D
 
+from cpfkit.limits import MAX_LEGEND_ROBOTS, MAX_POINTS
 from cpfkit.symbolic.backend import CASADI
 from cpfkit.symbolic.path import Circle
 
@@ -84,10 +85,12 @@ class Trajectory(Protocol):
     def lyapunov(self) -> Any: ...
 
 
-#: Up to this many robots every robot has a legend entry.
-MAX_LEGEND_ROBOTS = 10
-#: At most this many points are drawn per axes; longer runs are drawn at a stride.
-MAX_POINTS = 400_000
+#: Colours of matplotlib's default cycle ("C0" to "C9"); robot i has colour i modulo this.
+COLOR_CYCLE = 10
+#: Points that draw a circular path: one per degree, the last closing the circle.
+CIRCLE_POINTS = 361
+#: Margin drawn beyond the ends of a line path, as a fraction of the drawn length.
+LINE_MARGIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -125,7 +128,7 @@ def _done(ax: Axes, artists: dict[str, Any]) -> PlotArtists:
 
 def robot_color(i: int) -> str:
     """The colour of robot ``i`` (0-based) in every figure."""
-    return f"C{i % 10}"
+    return f"C{i % COLOR_CYCLE}"
 
 
 def _label(i: int) -> str | None:
@@ -161,11 +164,11 @@ def _path_points(path: Any, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _path_span(path: Any, x: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Abscissae at which to draw a path: a whole circle, or a line beyond the robot's reach."""
     if isinstance(path, Circle):
-        return np.linspace(0.0, 2 * np.pi * path.radius, 361)
+        return np.linspace(0.0, 2 * np.pi * path.radius, CIRCLE_POINTS)
     x0, y0, h0, _ = path.arc()
     along = (x - x0) * np.cos(h0) + (y - y0) * np.sin(h0)
     lo, hi = min(along.min(), s.min()), max(along.max(), s.max())
-    margin = 0.05 * max(hi - lo, 1.0)
+    margin = LINE_MARGIN * max(hi - lo, 1.0)
     return np.linspace(lo - margin, hi + margin, 2)
 
 

@@ -2,8 +2,8 @@
 
 :func:`run` stages, for one scenario:
 
-1. the verification claims, with the scenario's gains (in worker processes,
-   beside the stages below);
+1. the verification claims, with the scenario's gains and law (which sigma;
+   in worker processes, beside the stages below);
 2. the eigen-analysis of the scenario's graph, gains a, b and radii, with the
    exact certificate and the single-link failures;
 3. the generated C package, written to ``OUT/c``;
@@ -146,7 +146,8 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
 
     target = Path(out)
     with atomic_directory(target, force=force) as tmp:
-        with ClaimRun(context=VerifyContext(gains=scenario.gains), jobs=jobs) as claims:
+        with ClaimRun(context=VerifyContext(gains=scenario.gains, law=scenario.law),
+                      jobs=jobs) as claims:
             workers = claims.jobs if claims.in_background else 0
             notify("claims", None,
                    f"checking the claims in {workers} worker processes beside the other stages"
@@ -158,7 +159,7 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
             finished("eigen", began, _eigen_detail(eigen))
 
             began = time.perf_counter()
-            package = generate_package(scenario.fleet_data())
+            package = generate_package(scenario.fleet_data())  # the fleet carries the law
             (tmp / PACKAGE_DIR).mkdir()
             write_package(package, tmp / PACKAGE_DIR)
             finished("codegen", began, f"{len(package.files)} files, {package.size / 1024:.1f} "

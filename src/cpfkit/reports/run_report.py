@@ -22,6 +22,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from cpfkit.coordination.analysis import EigenReport
+from cpfkit.limits import CROSSINGS_TABLE_ROWS
 from cpfkit.reports.document import (
     IMAGE_TYPES,
     Block,
@@ -58,7 +59,9 @@ from cpfkit.reports.run_result import PACKAGE_DIR, STAGES, RunResult, build_comm
 from cpfkit.reports.trajectory import settling_text
 from cpfkit.simulation.metrics import SETTLING_TOLERANCE
 from cpfkit.simulation.simulate import SimulationResult
+from cpfkit.symbolic.control_law import law_label
 from cpfkit.symbolic.path import Circle
+from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
 
 __all__ = ["FIGURE_DIR", "FIGURE_FORMATS", "ReportFigure", "WrittenFigures", "report_blocks",
            "run_figures", "write_figures"]
@@ -210,8 +213,10 @@ def _scenario_blocks(result: RunResult) -> list[Block]:
                   f"(rate of xi: rad/s on circles, m/s on lines); RK4 with dt = {_g(sc.dt)} s "
                   f"over {_g(sc.duration)} s."),
         Table(("robot", "path", "R_i = ds/dxi", "start"), robots),
-        Table(("k1", "k2", "k3", "k4", "eps0", "a", "b"),
+        Table(ROBOT_GAIN_NAMES,
               ((_g(g.k1), _g(g.k2), _g(g.k3), _g(g.k4), _g(g.eps0), _g(c.a), _g(c.b)),)),
+        Paragraph(f"Law of Proposition 1: {law_label(sc.law)}; the claims, the C package "
+                  "and the simulation all use it."),
         Paragraph(f"Communication graph, edges [i, j] (robot i receives xi_j from robot j): "
                   f"{edges}. L = D - A with D the out-degree, so every row of L sums to 0."),
     ]
@@ -225,7 +230,8 @@ def _claim_blocks(result: RunResult) -> list[Block]:
         Heading("Claims (cpfkit verify)"),
         Paragraph(f"{held} of {len(result.claims)} claims hold. Exact claims are proven by "
                   "sympy with symbolic gains; sampled claims evaluate CasADi at random states "
-                  "with the scenario's gains k1..k4, eps0."),
+                  "with the scenario's gains k1..k4, eps0, for the law "
+                  f"{law_label(result.scenario.law)}."),
         Table(("id", "equation", "method", "holds", "seconds", "detail"), rows),
     ]
 
@@ -304,7 +310,7 @@ def _simulation_blocks(result: RunResult) -> list[Block]:
     if crossings:
         blocks.append(Table(("robot", "t [s]", "direction"),
                             tuple((str(c["robot"]), f"{c['time']:.4f}", c["direction"])
-                                  for c in crossings[:20])))
+                                  for c in crossings[:CROSSINGS_TABLE_ROWS])))
     peaks = s["peaks"]
     blocks += [Heading("Actuator effort", 3),
                Table(("robot", "peak |F| [N]", "at t [s]", "peak |N| [N m]", "at t [s]"),

@@ -20,8 +20,10 @@ from typing import Any
 from cpfkit import __version__
 from cpfkit.codegen.package import CPackage
 from cpfkit.coordination.analysis import EigenReport
+from cpfkit.limits import REACHABLE_LISTED_MAX
 from cpfkit.reports.eigen import eigen_report_dict, sink_sets_text
 from cpfkit.reports.trajectory import settling_text
+from cpfkit.reports.verification import claim_dicts
 from cpfkit.simulation.scenario import Scenario
 from cpfkit.simulation.simulate import SimulationResult
 from cpfkit.verification.registry import ClaimResult
@@ -55,7 +57,7 @@ class RunResult:
     out : pathlib.Path
         The output directory.
     claims : tuple of ClaimResult
-        The claims, checked with the scenario's gains.
+        The claims, checked with the scenario's gains and law.
     eigen : EigenReport
         The eigen-analysis of the scenario's graph, gains a, b and radii, with
         the exact certificate and the single-link failures.
@@ -143,7 +145,8 @@ class RunResult:
             c = self.eigen.condition17
             reachable = self.eigen.globally_reachable
             which = (f"vertex {reachable[0]} is" if len(reachable) == 1 else
-                     f"vertices {', '.join(map(str, reachable))} are" if len(reachable) <= 8
+                     f"vertices {', '.join(map(str, reachable))} are"
+                     if len(reachable) <= REACHABLE_LISTED_MAX
                      else f"{len(reachable)} vertices are")
             return (f"the design holds: all {len(self.claims)} claims hold, {which} globally "
                     f"reachable, (17) holds ({_g(c.lhs)} > {_g(c.rhs)}), the fleet settled "
@@ -165,7 +168,7 @@ class RunResult:
             "cpfkit": __version__,
             "scenario": self.scenario.name,
             "verdict": {"ok": self.ok, "text": self.verdict, "failures": list(self.failures)},
-            "claims": [c.as_dict() for c in self.claims],
+            "claims": claim_dicts(self.claims, self.scenario.law),
             "eigen": eigen_report_dict(self.eigen),
             "simulation": None if self.simulation is None else self.simulation.summary(),
             "simulation_error": self.simulation_error,

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from cpfkit.limits import CROSSINGS_LISTED
 from cpfkit.simulation.simulate import SimulationResult, table_columns
 
 __all__ = ["format_summary", "settling_text", "summary_json", "trajectory_columns",
@@ -70,8 +71,11 @@ def settling_text(summary: dict[str, Any]) -> str:
 def format_summary(summary: dict[str, Any]) -> str:
     """A few human-readable lines of a summary (the JSON has every number)."""
     err = summary["final_errors"]
+    law = summary["law"]
+    sigma = f"sigma {law['sigma']}" + ("" if law["delta"] is None else
+                                       f" (delta {law['delta']!r} m)")
     lines = [f"{summary['scenario']}: {summary['robots']} robots, backend {summary['backend']}, "
-             f"{summary['steps']} steps of {summary['dt']} s "
+             f"{sigma}, {summary['steps']} steps of {summary['dt']} s "
              f"({summary['wall_time_s']:.3f} s wall time)",
              f"final max |x_e|, |y_e|: {err['max_abs_path_error']:.3e} m; "
              f"max |xi_i - xi_j| over edges: {err['max_abs_coordination_error']:.3e}"]
@@ -83,8 +87,9 @@ def format_summary(summary: dict[str, Any]) -> str:
     crossings = summary["speed_crossings"]
     if crossings:
         shown = ", ".join(f"robot {c['robot']} at t = {c['time']:.4f} s ({c['direction']})"
-                          for c in crossings[:10])
-        more = f" and {len(crossings) - 10} more" if len(crossings) > 10 else ""
+                          for c in crossings[:CROSSINGS_LISTED])
+        more = (f" and {len(crossings) - CROSSINGS_LISTED} more"
+                if len(crossings) > CROSSINGS_LISTED else "")
         lines.append(f"v = 0 crossings (outside Proposition 1): {shown}{more}")
     else:
         lines.append("v = 0 crossings: none")

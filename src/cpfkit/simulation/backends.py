@@ -1,43 +1,50 @@
-"""The two fixed-step RK4 integrators of a fleet: generated C, and CasADi (the reference).
+"""The CasADi fixed-step RK4 integrator of a fleet (the reference), and what both backends share.
 
-Both integrate the same per-robot Functions of :mod:`cpfkit.symbolic.robot`
+It and the generated C (:mod:`cpfkit.simulation.c_backend`) integrate the same
+per-robot Functions of :mod:`cpfkit.symbolic.robot`
 with classical RK4, evaluating each stage for all robots before the next, so
 that every robot sees its neighbours' xi at the same stage. The C backend runs
 the fleet driver of ``cpf.c`` through ctypes; the CasADi backend builds one
 fleet step from ``rhs.map(n)`` and :func:`~cpfkit.symbolic.robot.rk4_step` and
-runs it with ``mapaccum``.
+runs it with ``mapaccum``. Both use the law of the fleet (``FleetData.law``:
+the paper's sigma or the smooth one). This module does not depend on
+:mod:`cpfkit.codegen`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from cpfkit.codegen.binding import load_library
-from cpfkit.codegen.build import build_library
 from cpfkit.errors import CpfkitError
+from cpfkit.limits import CHUNK
 from cpfkit.symbolic.backend import CASADI
 from cpfkit.symbolic.coordination_law import CoordinationLaw
 from cpfkit.symbolic.fleet import FleetData
-from cpfkit.symbolic.robot import rk4_step, robot_functions
+from cpfkit.symbolic.robot import (
+    CONTROL_NAMES,
+    DIAGNOSTIC_NAMES,
+    STATE_NAMES,
+    rk4_step,
+    robot_functions,
+)
 
 __all__ = ["CHUNK", "DivergenceError", "Progress", "casadi_fleet_rate", "casadi_fleet_step",
-           "laplacian_rows", "run_c", "run_casadi"]
+           "check_finite", "laplacian_rows", "run_casadi"]
 
-#: Steps per call into the integrator (progress is reported between chunks).
-CHUNK = 2000
 Progress = Callable[[int, int], None]
 _LAW = CoordinationLaw()
+#: Entries of one robot's state, control and diagnostics vectors.
+_STATE, _CONTROLS, _DIAGNOSTICS = len(STATE_NAMES), len(CONTROL_NAMES), len(DIAGNOSTIC_NAMES)
 
 
 class DivergenceError(CpfkitError, ArithmeticError):
     """The fixed-step integration left the finite numbers (step too large for the dynamics)."""
 
 
-def _check_finite(states: np.ndarray, first: int, dt: float) -> None:
+def check_finite(states: np.ndarray, first: int, dt: float) -> None:
     bad = ~np.all(np.isfinite(states.reshape(states.shape[0], -1)), axis=1)
     if bad.any():
         k = first + int(np.argmax(bad))
@@ -60,12 +67,12 @@ def casadi_fleet_rate(fleet: FleetData) -> ca.Function:
     """Time derivative of the coupled fleet as a CasADi Function ``X[6 x n] -> X_dot``.
 
     Column i of ``X`` is the state of robot i; ``(L xi)_i`` is formed from the
-    xi of all robots at the same ``X``.
+    xi of all robots at the same ``X``; the controller is that of ``fleet.law``.
     """
-    funcs = robot_functions()
+    funcs = robot_functions(fleet.law)
     n = fleet.n
     paths = ca.DM(fleet.paths.T)
-    X = ca.MX.sym("X", 6, n)
+    X = ca.MX.sym("X", _STATE, n)
     xi = funcs["xi"].map(n)(X, paths)
     lxi = ca.horzcat(*(_LAW.laplacian_row(xi[i], [xi[j] for j in fleet.neighbours[i]], CASADI)
                        for i in range(n)))
@@ -76,22 +83,22 @@ def casadi_fleet_rate(fleet: FleetData) -> ca.Function:
 def casadi_fleet_step(fleet: FleetData) -> ca.Function:
     """One RK4 step of the coupled fleet as a CasADi Function ``(X[6 x n], h) -> X+``."""
     rate = casadi_fleet_rate(fleet)
-    X = ca.MX.sym("X", 6, fleet.n)
+    X = ca.MX.sym("X", _STATE, fleet.n)
     h = ca.MX.sym("h")
     return ca.Function("cpf_fleet_step", [X, h], [rk4_step(rate, X, h)], ["X", "h"], ["next"])
 
 
 def _outputs_casadi(fleet: FleetData, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    funcs = robot_functions()
+    funcs = robot_functions(fleet.law)
     count, n = states.shape[:2]
-    xi = np.asarray(funcs["xi"].map(count * n)(states.reshape(-1, 6).T,
+    xi = np.asarray(funcs["xi"].map(count * n)(states.reshape(-1, _STATE).T,
                                                np.tile(fleet.paths.T, count))).reshape(count, n)
     lxi = laplacian_rows(fleet, xi).reshape(1, -1)
     f = funcs["controller"].map(count * n)
-    control, diag = f(states.reshape(-1, 6).T, np.tile(fleet.paths.T, count),
+    control, diag = f(states.reshape(-1, _STATE).T, np.tile(fleet.paths.T, count),
                       fleet.gains, fleet.leader, lxi)
-    return (np.asarray(control).T.reshape(count, n, 3),
-            np.asarray(diag).T.reshape(count, n, 5))
+    return (np.asarray(control).T.reshape(count, n, _CONTROLS),
+            np.asarray(diag).T.reshape(count, n, _DIAGNOSTICS))
 
 
 def run_casadi(fleet: FleetData, progress: Progress | None = None
@@ -105,7 +112,7 @@ def run_casadi(fleet: FleetData, progress: Progress | None = None
     """
     step = casadi_fleet_step(fleet)
     total = fleet.steps
-    states = np.empty((total + 1, fleet.n, 6))
+    states = np.empty((total + 1, fleet.n, _STATE))
     states[0] = fleet.initial
     accumulators: dict[int, ca.Function] = {}
     done = 0
@@ -114,30 +121,10 @@ def run_casadi(fleet: FleetData, progress: Progress | None = None
         if m not in accumulators:
             accumulators[m] = step.mapaccum("cpf_fleet_run", m)
         out = np.asarray(accumulators[m](states[done].T, np.full((1, m), fleet.dt)))
-        states[done + 1:done + 1 + m] = out.T.reshape(m, fleet.n, 6)
-        _check_finite(states[done + 1:done + 1 + m], done + 1, fleet.dt)
+        states[done + 1:done + 1 + m] = out.T.reshape(m, fleet.n, _STATE)
+        check_finite(states[done + 1:done + 1 + m], done + 1, fleet.dt)
         done += m
         if progress is not None:
             progress(done, total)
     control, diag = _outputs_casadi(fleet, states)
-    return states, control, diag
-
-
-def run_c(fleet: FleetData, progress: Progress | None = None, cache: str | Path | None = None
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Integrate with the generated C (built once per cache); same returns as :func:`run_casadi`."""
-    lib = load_library(build_library("double", cache=cache), "double")
-    total = fleet.steps
-    states = np.empty((total + 1, fleet.n, 6))
-    states[0] = fleet.initial
-    current = np.array(fleet.initial, dtype=float)
-    done = 0
-    while done < total:
-        m = min(CHUNK, total - done)
-        lib.run(fleet, current, m, states[done + 1:done + 1 + m])
-        _check_finite(states[done + 1:done + 1 + m], done + 1, fleet.dt)
-        done += m
-        if progress is not None:
-            progress(done, total)
-    control, diag = lib.outputs(fleet, states)
     return states, control, diag

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cpfkit._arrays import readonly
+from cpfkit.symbolic.control_law import PathFollowingLaw
 from cpfkit.symbolic.functions import GAIN_NAMES, evaluate, law_function
 from cpfkit.symbolic.kinematics import ErrorState
 from cpfkit.symbolic.lyapunov import backstepping_lyapunov, lyapunov
@@ -31,6 +33,9 @@ __all__ = ["SETTLING_HOLD_FRACTION", "SETTLING_TOLERANCE", "LyapunovSeries", "Pe
 SETTLING_TOLERANCE = 1e-3
 #: A run has converged when it settled at least this fraction of its horizon before the end.
 SETTLING_HOLD_FRACTION = 0.1
+#: Relative slack of the hold comparison: t is k * dt in floating point, so a hold of exactly
+#: the required length may come out a few ulps short.
+HOLD_RTOL = 1e-12
 
 
 def settling_time(t: np.ndarray, errors: np.ndarray,
@@ -86,7 +91,7 @@ def has_converged(t: np.ndarray, settled: float | None,
     """
     if settled is None:
         return False
-    return float(t[-1]) - settled >= settling_hold(t, hold_fraction) * (1 - 1e-12)
+    return float(t[-1]) - settled >= settling_hold(t, hold_fraction) * (1 - HOLD_RTOL)
 
 
 @dataclass(frozen=True)
@@ -119,7 +124,8 @@ class LyapunovSeries:
 
 
 def lyapunov_series(states: np.ndarray, controls: np.ndarray, diagnostics: np.ndarray,
-                    curvature: np.ndarray, gains: dict[str, float]) -> LyapunovSeries:
+                    curvature: np.ndarray, gains: dict[str, float],
+                    law: PathFollowingLaw | None = None) -> LyapunovSeries:
     """Evaluate V of eq. (5) and V2 = V + (r - phi)^2 / 2 along a trajectory.
 
     sigma and phi come from :func:`~cpfkit.symbolic.functions.law_function`
@@ -140,6 +146,9 @@ def lyapunov_series(states: np.ndarray, controls: np.ndarray, diagnostics: np.nd
         ``c_c`` of each robot's path (constant on lines and circles).
     gains : dict
         ``k1, k2, k3, k4, eps0``.
+    law : PathFollowingLaw, optional
+        The law that drove the trajectory (default: the paper's); its sigma
+        enters V and phi.
 
     Returns
     -------
@@ -153,12 +162,11 @@ def lyapunov_series(states: np.ndarray, controls: np.ndarray, diagnostics: np.nd
     """
     x_e, y_e, psi_e = (diagnostics[..., k] for k in range(3))
     v, r, s = states[..., 3], states[..., 4], states[..., 5]
-    out = evaluate(law_function(), x_e=x_e, y_e=y_e, psi_e=psi_e, v=v, r=r, s=s,
+    function = law_function(PathFollowingLaw() if law is None else law)
+    out = evaluate(function, x_e=x_e, y_e=y_e, psi_e=psi_e, v=v, r=r, s=s,
                    F=controls[..., 0], c_c=np.broadcast_to(curvature, v.shape),
                    **{g: gains[g] for g in GAIN_NAMES})
     state = ErrorState(x_e, y_e, psi_e, v, r, s)
-    V = np.asarray(lyapunov(state, out["sigma"]), dtype=float)
-    V2 = np.asarray(backstepping_lyapunov(state, out["sigma"], out["phi"]), dtype=float)
-    V.setflags(write=False)
-    V2.setflags(write=False)
+    V = readonly(lyapunov(state, out["sigma"]), float, copy=False)
+    V2 = readonly(backstepping_lyapunov(state, out["sigma"], out["phi"]), float, copy=False)
     return LyapunovSeries(V, V2)

@@ -14,6 +14,8 @@ range raise :class:`~cpfkit.errors.ScenarioError` naming the key)::
     eps0 = 0.5             # > 0
     a = 2.0                # > 0 (eq. 18)
     b = 1.0                # > 0 (eq. 18)
+    sigma = "paper"        # approach angle: "paper" (|y_e|, the default) or "smooth"
+    delta = 0.05           # only with sigma = "smooth": 0 < delta < eps0 [m]
 
     [graph]
     edges = [[1, 2], [2, 3], [3, 1]]   # [i, j]: robot i receives xi_j; labels 1..n
@@ -31,6 +33,14 @@ range raise :class:`~cpfkit.errors.ScenarioError` naming the key)::
 ``direction`` (default ``"ccw"``) and ``start_angle`` (default 0) of a circle,
 and ``r``, ``s`` (default 0) of ``initial`` are optional; everything else is
 required. The built-in :func:`default_scenario` reproduces Section IV.
+
+``gains.sigma`` selects the law (:attr:`Scenario.law`): ``"paper"`` is
+Proposition 1 as printed, whose sigma is only C^1 at ``y_e = 0`` (the torque N
+jumps there); ``"smooth"`` replaces ``|y_e|`` by
+``rho(y_e) = sqrt(y_e**2 + delta**2) - delta``
+(:class:`~cpfkit.symbolic.control_law.SmoothSigmaLaw`), with ``gains.delta``
+(default :data:`~cpfkit.symbolic.control_law.DEFAULT_DELTA`). ``gains.delta``
+without ``sigma = "smooth"`` is an error.
 """
 
 from __future__ import annotations
@@ -46,18 +56,26 @@ from cpfkit._validate import finite_real, positive_finite
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.errors import CpfkitError, ScenarioError
 from cpfkit.graph.digraph import Digraph
+from cpfkit.limits import MAX_STEPS
+from cpfkit.symbolic.control_law import (
+    SIGMA_KINDS,
+    PathFollowingLaw,
+    law_options,
+    path_following_law,
+)
 from cpfkit.symbolic.fleet import FleetData
 from cpfkit.symbolic.gains import Gains
 from cpfkit.symbolic.path import Circle, Line
-from cpfkit.symbolic.robot import path_vector
+from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES, STATE_NAMES, path_vector
 
 __all__ = ["MAX_STEPS", "Robot", "Scenario", "default_scenario", "load_scenario",
            "parse_scenario"]
 
-#: Upper bound on duration / dt.
-MAX_STEPS = 100_000_000
+#: Relative tolerance of "duration is a whole number of steps": duration / dt is rounded in
+#: floating point (0.3 / 0.1 = 2.9999999999999996), far less than this.
+STEP_COUNT_RTOL = 1e-9
 DEFAULT_SCENARIO = "paper_section4.toml"
-_STATE_KEYS = ("x", "y", "psi", "v", "r", "s")
+_STATE_KEYS = STATE_NAMES
 _OPTIONAL_STATE = {"r": 0.0, "s": 0.0}
 #: Scenario attribute -> its key in scenario files (the name in error messages).
 _FIELD_NAMES = {"leader_speed": "leader.speed", "dt": "simulation.dt",
@@ -143,14 +161,21 @@ class Scenario:
         of steps.
     name : str
         Where the scenario came from.
+    law : PathFollowingLaw, default PathFollowingLaw()
+        The law of Proposition 1 that every backend, the C package, the
+        metrics and the claims of ``cpfkit run`` use: the paper's sigma, or
+        :class:`~cpfkit.symbolic.control_law.SmoothSigmaLaw` (see
+        :meth:`with_law`). Checked against ``gains`` (``0 < delta < eps0``).
 
     Examples
     --------
     >>> robots = [Robot(Line(point=(0.0, y)), x=-1.0, y=y + 1.0, psi=0.0, v=0.5)
     ...           for y in (0.0, 3.0)]
     >>> s = Scenario(robots, [[1, 2], [2, 1]], leader_speed=0.5, duration=20.0)
-    >>> s.n, s.steps, s.coordination.a, s.gains.k2
-    (2, 2000, 2.0, 0.8)
+    >>> s.n, s.steps, s.coordination.a, s.gains.k2, s.law
+    (2, 2000, 2.0, 0.8, PathFollowingLaw())
+    >>> s.with_law("smooth").law
+    SmoothSigmaLaw(width=0.05)
     """
 
     robots: tuple[Robot, ...]
@@ -161,6 +186,7 @@ class Scenario:
     dt: float = 0.01
     duration: float = 200.0
     name: str = "scenario"
+    law: PathFollowingLaw = field(default_factory=PathFollowingLaw)
 
     def __post_init__(self) -> None:
         robots = tuple(self.robots)
@@ -177,6 +203,9 @@ class Scenario:
         if not isinstance(self.coordination, CoordinationGains):
             raise ScenarioError(f"coordination must be a CoordinationGains, "
                                 f"got {self.coordination!r}")
+        if not isinstance(self.law, PathFollowingLaw):
+            raise ScenarioError(f"law must be a PathFollowingLaw, got {self.law!r}")
+        self.law.check_gains(self.gains)
         for key in ("leader_speed", "dt", "duration"):
             object.__setattr__(self, key, positive_finite(_FIELD_NAMES[key], getattr(self, key),
                                                           ScenarioError))
@@ -188,7 +217,7 @@ class Scenario:
         if steps > MAX_STEPS:
             raise ScenarioError(f"simulation.duration / simulation.dt must be <= {MAX_STEPS}, "
                                 f"got {steps:.6g}")
-        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        if abs(steps - round(steps)) > STEP_COUNT_RTOL * max(1.0, steps):
             raise ScenarioError(f"simulation.duration must be a whole number of steps "
                                 f"simulation.dt, got duration {duration!r} and dt {dt!r}")
 
@@ -206,6 +235,32 @@ class Scenario:
         """The same scenario with another step and/or duration (validated)."""
         return replace(self, dt=self.dt if dt is None else dt,
                        duration=self.duration if duration is None else duration)
+
+    def with_law(self, sigma: str | None = None, delta: float | None = None) -> Scenario:
+        """The same scenario with another approach angle (validated against the gains).
+
+        Parameters
+        ----------
+        sigma : {"paper", "smooth"}, optional
+            Default: the scenario's own.
+        delta : float, optional
+            Width of the smooth sigma (only with ``sigma = "smooth"``). Default:
+            the scenario's, if it already uses the smooth sigma, else
+            :data:`~cpfkit.symbolic.control_law.DEFAULT_DELTA`.
+
+        Raises
+        ------
+        GainsError
+            For an unknown ``sigma``, a ``delta`` with the paper's sigma, or a
+            ``delta`` outside ``(0, eps0)``.
+        """
+        if sigma is None and delta is None:
+            return self
+        current = self.law.sigma_kind
+        kind = current if sigma is None else sigma
+        if delta is None and kind == "smooth" and current == "smooth":
+            delta = law_options(self.law)["delta"]
+        return replace(self, law=path_following_law(kind, delta))
 
     def neighbours(self) -> tuple[tuple[int, ...], ...]:
         """0-based ``J_i`` of each robot (edge ``[i, j]``: i receives xi_j)."""
@@ -228,7 +283,7 @@ class Scenario:
             initial=[r.initial for r in self.robots],
             gains=[g.k1, g.k2, g.k3, g.k4, g.eps0, self.coordination.a, self.coordination.b],
             leader=[self.leader_speed, v_L_dot], neighbours=self.neighbours(), dt=self.dt,
-            steps=self.steps)
+            steps=self.steps, law=self.law)
 
 
 # ---------------------------------------------------------------------------- parsing
@@ -324,6 +379,23 @@ def _graph(value: object, n: int) -> Digraph:
     return Digraph.from_edges(edges, n=n)
 
 
+def _law(gains: dict[str, Any]) -> PathFollowingLaw:
+    """The law of ``[gains]``: ``sigma`` (default ``"paper"``) and ``delta`` (smooth only)."""
+    sigma = gains.get("sigma", "paper")
+    if not isinstance(sigma, str) or sigma not in SIGMA_KINDS:
+        raise ScenarioError(f"gains.sigma must be one of "
+                            f"{', '.join(f'{k!r}' for k in SIGMA_KINDS)}, got {_shown(sigma)}")
+    if "delta" not in gains:
+        return path_following_law(sigma)
+    delta = _number("gains.delta", gains["delta"])
+    if sigma != "smooth":
+        given = "given" if "sigma" in gains else "the default"
+        raise ScenarioError(f"gains.delta is allowed only with gains.sigma = 'smooth' "
+                            f"(gains.sigma is {sigma!r}, {given}), got delta = "
+                            f"{_shown(gains['delta'])}")
+    return path_following_law(sigma, delta)
+
+
 def parse_scenario(data: dict[str, Any], name: str = "scenario") -> Scenario:
     """Validate a parsed TOML document and build the :class:`Scenario`.
 
@@ -345,8 +417,10 @@ robots, simulation)
     doc = _table("", data, ("leader", "gains", "graph", "robots", "simulation"),
                  ("leader", "graph", "robots", "simulation"))
     leader = _table("leader", doc["leader"], ("speed",), ("speed",))
-    gains_in = _table("gains", doc.get("gains", {}), ("k1", "k2", "k3", "k4", "eps0", "a", "b"))
-    numbers = {k: _exact(f"gains.{k}", v) for k, v in gains_in.items()}
+    gains_in = _table("gains", doc.get("gains", {}),
+                      (*ROBOT_GAIN_NAMES, "sigma", "delta"))
+    numbers = {k: _exact(f"gains.{k}", v) for k, v in gains_in.items()
+               if k not in ("sigma", "delta")}
     robots_in = doc["robots"]
     if not isinstance(robots_in, list) or not robots_in:
         raise ScenarioError(f"robots must be a non-empty array of tables [[robots]], "
@@ -357,12 +431,15 @@ robots, simulation)
         gains = Gains(**{k: float(v) for k, v in numbers.items() if k not in ("a", "b")})
         # a and b stay as written (0.1 is 1/10), as in `cpfkit eigen -a 2 -b 0.1`.
         coordination = CoordinationGains(numbers.get("a", 2), numbers.get("b", 1))
+        law = _law(gains_in)
+        law.check_gains(gains)
     except CpfkitError as exc:
         raise ScenarioError(str(exc)) from None
     return Scenario(leader_speed=_number("leader.speed", leader["speed"]), gains=gains,
                     coordination=coordination, graph=_graph(doc["graph"], len(robots)),
                     robots=robots, dt=_number("simulation.dt", sim["dt"]),
-                    duration=_number("simulation.duration", sim["duration"]), name=name)
+                    duration=_number("simulation.duration", sim["duration"]), name=name,
+                    law=law)
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:

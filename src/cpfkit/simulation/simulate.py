@@ -17,8 +17,10 @@ from typing import Any, Literal
 
 import numpy as np
 
+from cpfkit._arrays import readonly
 from cpfkit.errors import ScenarioError
-from cpfkit.simulation.backends import Progress, run_c, run_casadi
+from cpfkit.simulation.backends import Progress, run_casadi
+from cpfkit.simulation.c_backend import run_c
 from cpfkit.simulation.metrics import (
     SETTLING_HOLD_FRACTION,
     SETTLING_TOLERANCE,
@@ -30,6 +32,7 @@ from cpfkit.simulation.metrics import (
     settling_time,
 )
 from cpfkit.simulation.scenario import Scenario
+from cpfkit.symbolic.control_law import law_options
 from cpfkit.symbolic.coordination_law import CoordinationLaw
 from cpfkit.symbolic.robot import CONTROL_NAMES, DIAGNOSTIC_NAMES, STATE_NAMES
 
@@ -94,12 +97,6 @@ def speed_crossings(t: np.ndarray, v: np.ndarray) -> tuple[SpeedCrossing, ...]:
                 tc = t[k] + (t[k + 1] - t[k]) * a / (a - b)
                 events.append(SpeedCrossing(i + 1, float(tc), "down" if a > 0 else "up"))
     return tuple(sorted(events, key=lambda e: (e.time, e.robot)))
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, repr=False)
@@ -194,7 +191,7 @@ class SimulationResult:
         g = self.scenario.gains
         curvature = np.array([robot.path.arc()[3] for robot in self.scenario.robots])
         return lyapunov_series(self.states, self.controls, self.diagnostics, curvature,
-                               g.as_dict())
+                               g.as_dict(), self.scenario.law)
 
     def speed_targets(self) -> np.ndarray:
         """``R_i v_L``, the speed of robot i once the fleet is coordinated (eq. 8)."""
@@ -205,7 +202,8 @@ class SimulationResult:
                 hold_fraction: float = SETTLING_HOLD_FRACTION) -> dict[str, Any]:
         """Final errors, settling, actuator peaks, v = 0 crossings and wall time, as plain data.
 
-        Keys: ``scenario``, ``backend``, ``robots``, ``dt``, ``duration``,
+        Keys: ``scenario``, ``backend``, ``law`` (``sigma`` and ``delta``, None
+        for the paper's sigma), ``robots``, ``dt``, ``duration``,
         ``steps``, ``final_errors`` (``x_e``, ``y_e``, ``psi_e``, ``eta`` per
         robot, ``coordination`` per edge, the largest of each kind, and
         ``xi_spread``, ``max xi - min xi`` over all robots, which the edges
@@ -226,7 +224,8 @@ class SimulationResult:
                         for i, p in enumerate(peak_abs(self.t, self.series(name)))]
                  for name in ("F", "N")}
         return {
-            "scenario": self.scenario.name, "backend": self.backend, "robots": self.n,
+            "scenario": self.scenario.name, "backend": self.backend,
+            "law": law_options(self.scenario.law), "robots": self.n,
             "dt": self.dt, "duration": float(self.t[-1]), "steps": int(self.t.size - 1),
             "final_errors": {**final, "coordination": coordination,
                              "max_abs_path_error": max(abs(x) for k in ("x_e", "y_e")
@@ -303,7 +302,8 @@ def simulate(scenario: Scenario, *, backend: Literal["c", "casadi"] = "c",
     Parameters
     ----------
     scenario : Scenario
-        Fleet, gains, graph, ``dt`` and ``duration``.
+        Fleet, gains, graph, ``dt``, ``duration`` and the law
+        (:attr:`~cpfkit.simulation.scenario.Scenario.law`: which sigma).
     backend : {"c", "casadi"}
         ``"c"`` compiles the generated package with gcc (cached by hash, see
         :func:`~cpfkit.codegen.build.build_library`) and runs it through
@@ -337,6 +337,8 @@ def simulate(scenario: Scenario, *, backend: Literal["c", "casadi"] = "c",
     wall = time.perf_counter() - start
     t = np.arange(fleet.steps + 1) * fleet.dt
     return SimulationResult(
-        t=_readonly(t), states=_readonly(states), controls=_readonly(controls),
-        diagnostics=_readonly(diags), crossings=speed_crossings(t, states[:, :, 3]),
+        t=readonly(t, float, copy=False), states=readonly(states, float, copy=False),
+        controls=readonly(controls, float, copy=False),
+        diagnostics=readonly(diags, float, copy=False),
+        crossings=speed_crossings(t, states[:, :, STATE_NAMES.index("v")]),
         backend=backend, dt=fleet.dt, wall_time=wall, scenario=scenario)

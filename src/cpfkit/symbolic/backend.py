@@ -80,8 +80,9 @@ class Ops:
     ----------
     name : str
         ``"sympy"`` or ``"casadi"``.
-    sin, cos, atan2, sqrt, abs, sign, ceil, sinc : callable
-        Elementary functions; ``sign(0) = 0`` in both engines.
+    sin, cos, atan2, sqrt, abs, sign, ceil, sinc, hypot : callable
+        Elementary functions; ``sign(0) = 0`` in both engines, and
+        ``hypot(x, y) = sqrt(x**2 + y**2)`` (without overflow in CasADi).
     pi : object
         The constant pi (exact in sympy).
     total_derivative : callable
@@ -104,6 +105,7 @@ class Ops:
     sign: Any
     ceil: Any
     sinc: Any
+    hypot: Any
     pi: Any
     total_derivative: Any
     symbol: Any = None
@@ -120,6 +122,7 @@ SYMPY = Ops(
     sign=sp.sign,
     ceil=_sympy_ceil,
     sinc=lambda h: sp.sin(h) / h,
+    hypot=lambda x, y: sp.sqrt(x**2 + y**2),
     pi=sp.pi,
     total_derivative=_sympy_total_derivative,
     symbol=lambda name: sp.Dummy(name, real=True),
@@ -136,6 +139,7 @@ CASADI = Ops(
     sign=ca.sign,
     ceil=ca.ceil,
     sinc=_casadi_sinc,
+    hypot=ca.hypot,
     pi=ca.pi,
     total_derivative=_casadi_total_derivative,
     symbol=ca.SX.sym,

@@ -1,7 +1,8 @@
 """Numeric description of a fleet, as the generated C and the simulators consume it.
 
 :class:`FleetData` is what the C package needs to know about a scenario:
-paths, initial states, gains, leader and neighbour lists, all plain numbers.
+paths, initial states, gains, leader and neighbour lists, all plain numbers,
+and the path-following law (which sigma) that the controller is built from.
 :meth:`cpfkit.simulation.scenario.Scenario.fleet_data` builds it from a
 scenario file; it is defined beside the robot model it feeds, so that neither
 code generation nor the CasADi simulator depends on the other.
@@ -10,25 +11,24 @@ code generation nor the CasADi simulator depends on the other.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
+from cpfkit._arrays import readonly
 from cpfkit.errors import ScenarioError
-from cpfkit.symbolic.robot import GAIN_NAMES, PATH_NAMES, STATE_NAMES
+from cpfkit.symbolic.control_law import PathFollowingLaw, law_options
+from cpfkit.symbolic.functions import GAIN_NAMES
+from cpfkit.symbolic.robot import LEADER_NAMES, PATH_NAMES, ROBOT_GAIN_NAMES, STATE_NAMES
 
 __all__ = ["FleetData"]
 
 
-def _readonly(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.array(value, dtype=float)
-    if arr.shape != shape:
-        raise ScenarioError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{name} must be finite, got {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
+def _finite(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """A read-only float copy of ``value``; ScenarioError unless it has ``shape`` and is finite."""
+    return readonly(value, float, shape=shape, finite=True, name=name, error=ScenarioError)
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,10 @@ class FleetData:
         Step [s], > 0.
     steps : int
         Number of steps, >= 0.
+    law : PathFollowingLaw, default PathFollowingLaw()
+        The law of Proposition 1 (the paper's sigma, or
+        :class:`~cpfkit.symbolic.control_law.SmoothSigmaLaw`), checked against
+        the gains with its ``check_gains``.
 
     Examples
     --------
@@ -68,16 +72,18 @@ class FleetData:
     neighbours: Any
     dt: float
     steps: int
+    law: PathFollowingLaw = field(default_factory=PathFollowingLaw)
 
     def __post_init__(self) -> None:
         n = len(self.neighbours)
-        object.__setattr__(self, "paths", _readonly("fleet.paths", self.paths,
-                                                    (n, len(PATH_NAMES))))
-        object.__setattr__(self, "initial", _readonly("fleet.initial", self.initial,
-                                                      (n, len(STATE_NAMES))))
-        object.__setattr__(self, "gains", _readonly("fleet.gains", self.gains,
-                                                    (len(GAIN_NAMES),)))
-        object.__setattr__(self, "leader", _readonly("fleet.leader", self.leader, (2,)))
+        object.__setattr__(self, "paths", _finite("fleet.paths", self.paths,
+                                                  (n, len(PATH_NAMES))))
+        object.__setattr__(self, "initial", _finite("fleet.initial", self.initial,
+                                                    (n, len(STATE_NAMES))))
+        object.__setattr__(self, "gains", _finite("fleet.gains", self.gains,
+                                                  (len(ROBOT_GAIN_NAMES),)))
+        object.__setattr__(self, "leader", _finite("fleet.leader", self.leader,
+                                                   (len(LEADER_NAMES),)))
         lists = []
         for i, row in enumerate(self.neighbours):
             items = tuple(row)
@@ -96,6 +102,10 @@ class FleetData:
             raise ScenarioError(f"fleet.steps must be an integer >= 0, got {self.steps!r}")
         object.__setattr__(self, "dt", float(self.dt))
         object.__setattr__(self, "steps", int(self.steps))
+        if not isinstance(self.law, PathFollowingLaw):
+            raise ScenarioError(f"fleet.law must be a PathFollowingLaw, got {self.law!r}")
+        proposition1 = self.gains[:len(GAIN_NAMES)].tolist()  # k1..eps0, without a and b
+        self.law.check_gains(SimpleNamespace(**dict(zip(GAIN_NAMES, proposition1, strict=True))))
 
     @property
     def n(self) -> int:
@@ -114,4 +124,4 @@ class FleetData:
         return {"paths": self.paths.tolist(), "initial": self.initial.tolist(),
                 "gains": self.gains.tolist(), "leader": self.leader.tolist(),
                 "neighbours": [list(r) for r in self.neighbours], "dt": self.dt,
-                "steps": self.steps}
+                "steps": self.steps, "law": law_options(self.law)}

@@ -14,14 +14,15 @@ circles); ``d c_c / ds = 0`` therefore enters ``phi_dot``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import cache
+from functools import lru_cache
 from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
 
+from cpfkit.limits import LAW_CACHE_SIZE
 from cpfkit.symbolic.backend import CASADI
-from cpfkit.symbolic.control_law import PathFollowingLaw
+from cpfkit.symbolic.control_law import PathFollowingLaw, is_cacheable
 from cpfkit.symbolic.frenet import arc_frame_errors, wrap_angle
 from cpfkit.symbolic.kinematics import ErrorState
 from cpfkit.symbolic.path import arc_tangent_angle
@@ -75,14 +76,15 @@ def law_function(law: PathFollowingLaw = _DEFAULT_LAW, name: str = "cpf_law") ->
     >>> float(out["s_dot"]), float(out["N"])
     (1.0, 0.0)
     """
-    if type(law) is PathFollowingLaw:
-        return _cached_law_function(name)
+    if is_cacheable(law):
+        return _cached_law_function(law, name)
     return _build_law_function(law, name)
 
 
-@cache
-def _cached_law_function(name: str) -> ca.Function:
-    return _build_law_function(_DEFAULT_LAW, name)
+
+@lru_cache(maxsize=LAW_CACHE_SIZE)
+def _cached_law_function(law: PathFollowingLaw, name: str) -> ca.Function:
+    return _build_law_function(law, name)
 
 
 def law_symbols() -> tuple[ErrorState, dict[str, ca.SX], SimpleNamespace]:

@@ -8,7 +8,7 @@ from cpfkit.symbolic.backend import Ops
 from cpfkit.symbolic.control_law import GainsLike
 from cpfkit.symbolic.kinematics import ErrorState
 
-__all__ = ["backstepping_lyapunov", "lyapunov", "lyapunov_rate_claimed"]
+__all__ = ["backstepping_lyapunov", "lyapunov", "lyapunov_rate_claimed", "lyapunov_rate_terms"]
 
 
 def lyapunov(state: ErrorState, sigma: Any) -> Any:
@@ -16,14 +16,24 @@ def lyapunov(state: ErrorState, sigma: Any) -> Any:
     return (state.x_e**2 + state.y_e**2 + (state.psi_e - sigma) ** 2) / 2
 
 
-def lyapunov_rate_claimed(state: ErrorState, sigma: Any, gains: GainsLike, ops: Ops) -> Any:
-    """Right-hand side of eq. (6).
+def lyapunov_rate_terms(state: ErrorState, sigma: Any, distance: Any, gains: GainsLike,
+                        ops: Ops) -> tuple[Any, Any, Any]:
+    """The three terms of eq. (6), each non-positive for admissible gains.
 
-    ``-k3 x_e**2 - k1 (psi_e - sigma)**2 - k2 |v| y_e**2 / (|y_e| + eps0)``,
-    a sum of three non-positive terms for any state and any admissible gains.
+    ``-k3 x_e**2``, ``-k1 (psi_e - sigma)**2`` and ``-k2 |v| y_e**2 / (rho + eps0)``,
+    where ``distance = rho(y_e)`` is the law's
+    :meth:`~cpfkit.symbolic.control_law.PathFollowingLaw.approach_distance`
+    (``|y_e|`` in the paper). The sign argument needs only ``rho >= 0``.
     """
-    return (-gains.k3 * state.x_e**2 - gains.k1 * (state.psi_e - sigma) ** 2
-            - gains.k2 * ops.abs(state.v) * state.y_e**2 / (ops.abs(state.y_e) + gains.eps0))
+    return (-gains.k3 * state.x_e**2, -gains.k1 * (state.psi_e - sigma) ** 2,
+            -gains.k2 * ops.abs(state.v) * state.y_e**2 / (distance + gains.eps0))
+
+
+def lyapunov_rate_claimed(state: ErrorState, sigma: Any, distance: Any, gains: GainsLike,
+                          ops: Ops) -> Any:
+    """Right-hand side of eq. (6): the sum of :func:`lyapunov_rate_terms`."""
+    x_term, heading_term, path_term = lyapunov_rate_terms(state, sigma, distance, gains, ops)
+    return x_term + heading_term + path_term
 
 
 def backstepping_lyapunov(state: ErrorState, sigma: Any, phi: Any) -> Any:

@@ -12,7 +12,7 @@ name      size   entries
 ========  =====  ==========================================================
 state     6      :data:`STATE_NAMES` ``x, y, psi, v, r, s``
 path      5      :data:`PATH_NAMES` ``x0, y0, h0, kappa, R`` (``R = ds/dxi``)
-gains     7      :data:`GAIN_NAMES` ``k1, k2, k3, k4, eps0, a, b``
+gains     7      :data:`ROBOT_GAIN_NAMES` ``k1, k2, k3, k4, eps0, a, b``
 leader    2      :data:`LEADER_NAMES` ``v_L, v_L_dot``
 lxi       1      ``(L xi)_i = sum_{j in J_i} (xi_i - xi_j)``
 ========  =====  ==========================================================
@@ -24,25 +24,27 @@ robots (see the C driver ``cpf.c``), never one flattened expression.
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import cache
+from functools import lru_cache
 from typing import Any
 
 import casadi as ca
 
+from cpfkit.limits import LAW_CACHE_SIZE
 from cpfkit.symbolic.backend import CASADI
+from cpfkit.symbolic.control_law import PathFollowingLaw, is_cacheable
 from cpfkit.symbolic.coordination_law import CoordinationLaw
 from cpfkit.symbolic.frenet import heading_from_frame
-from cpfkit.symbolic.functions import controller_function
+from cpfkit.symbolic.functions import GAIN_NAMES, controller_function
 from cpfkit.symbolic.kinematics import dynamics, unicycle
 from cpfkit.symbolic.path import Circle, Line, arc_tangent_angle
 
 __all__ = [
     "CONTROL_NAMES",
     "DIAGNOSTIC_NAMES",
-    "GAIN_NAMES",
     "INPUT_NAMES",
     "LEADER_NAMES",
     "PATH_NAMES",
+    "ROBOT_GAIN_NAMES",
     "STATE_NAMES",
     "path_vector",
     "rk4_step",
@@ -51,13 +53,16 @@ __all__ = [
 
 STATE_NAMES = ("x", "y", "psi", "v", "r", "s")
 PATH_NAMES = ("x0", "y0", "h0", "kappa", "R")
-GAIN_NAMES = ("k1", "k2", "k3", "k4", "eps0", "a", "b")
+#: The ``gains`` input: Proposition 1's gains (:data:`~cpfkit.symbolic.functions.GAIN_NAMES`),
+#: then the coordination gains a, b of (16)-(18).
+ROBOT_GAIN_NAMES = (*GAIN_NAMES, "a", "b")
 LEADER_NAMES = ("v_L", "v_L_dot")
 CONTROL_NAMES = ("F", "N", "s_dot")
 DIAGNOSTIC_NAMES = ("x_e", "y_e", "psi_e", "xi", "eta")
 INPUT_NAMES = ("state", "path", "gains", "leader", "lxi")
 
 _LAW = CoordinationLaw()
+_DEFAULT_PATH_LAW = PathFollowingLaw()
 
 
 def path_vector(path: Line | Circle) -> tuple[float, float, float, float, float]:
@@ -83,22 +88,22 @@ def rk4_step(rate: Callable[[Any], Any], y: Any, h: Any) -> Any:
 
 
 def _inputs() -> dict[str, ca.SX]:
-    sizes = (len(STATE_NAMES), len(PATH_NAMES), len(GAIN_NAMES), len(LEADER_NAMES), 1)
+    sizes = (len(STATE_NAMES), len(PATH_NAMES), len(ROBOT_GAIN_NAMES), len(LEADER_NAMES), 1)
     return {name: ca.SX.sym(name, size) for name, size in zip(INPUT_NAMES, sizes, strict=True)}
 
 
-def _closed_loop(state: Any, path: Any, gains: Any, leader: Any, lxi: Any
-                 ) -> tuple[dict[str, Any], Any]:
-    """Controller outputs and state rate of one robot, as SX expressions."""
+def _closed_loop(law: PathFollowingLaw, state: Any, path: Any, gains: Any, leader: Any,
+                 lxi: Any) -> tuple[dict[str, Any], Any]:
+    """Controller outputs and state rate of one robot under ``law``, as SX expressions."""
     st = dict(zip(STATE_NAMES, ca.vertsplit(state), strict=True))
     pa = dict(zip(PATH_NAMES, ca.vertsplit(path), strict=True))
-    ga = dict(zip(GAIN_NAMES, ca.vertsplit(gains), strict=True))
+    ga = dict(zip(ROBOT_GAIN_NAMES, ca.vertsplit(gains), strict=True))
     v_L, v_L_dot = ca.vertsplit(leader)
     coord = _LAW.terms(st["s"], st["v"], pa["R"], lxi, v_L, v_L_dot, ga["a"], ga["b"], CASADI)
-    pf = controller_function()(
+    pf = controller_function(law)(
         x=st["x"], y=st["y"], psi=st["psi"], v=st["v"], r=st["r"], s=st["s"],
         x0=pa["x0"], y0=pa["y0"], h0=pa["h0"], kappa=pa["kappa"], F=coord.F,
-        **{g: ga[g] for g in ("k1", "k2", "k3", "k4", "eps0")})
+        **{g: ga[g] for g in GAIN_NAMES})
     values = {"F": coord.F, "N": pf["N"], "s_dot": pf["s_dot"], "x_e": pf["x_e"],
               "y_e": pf["y_e"], "psi_e": pf["psi_e"], "xi": coord.xi, "eta": coord.eta}
     # cos psi and sin psi from the frame the controller already rotated into (no new sine)
@@ -110,12 +115,17 @@ def _closed_loop(state: Any, path: Any, gains: Any, leader: Any, lxi: Any
     return values, rate
 
 
-@cache
-def robot_functions(prefix: str = "cpf_gen_") -> dict[str, ca.Function]:
+
+def robot_functions(law: PathFollowingLaw | None = None, *, prefix: str = "cpf_gen_"
+                    ) -> dict[str, ca.Function]:
     """The four per-robot CasADi Functions that are exported as C.
 
     Parameters
     ----------
+    law : PathFollowingLaw, optional
+        The path-following law (default: the paper's, ``PathFollowingLaw()``;
+        :class:`~cpfkit.symbolic.control_law.SmoothSigmaLaw` for the smooth
+        sigma). Laws compare by value, so equal laws share one cached set.
     prefix : str, optional
         Prefix of the Function names (and so of the C symbols).
 
@@ -138,9 +148,23 @@ def robot_functions(prefix: str = "cpf_gen_") -> dict[str, ca.Function]:
     >>> [float(c) for c in out["control"].nonzeros()]  # on the path at the leader speed
     [0.0, 0.0, 1.0]
     """
+    law = _DEFAULT_PATH_LAW if law is None else law
+    if not isinstance(law, PathFollowingLaw):
+        raise TypeError(f"law must be a PathFollowingLaw, got {law!r}")
+    if is_cacheable(law):
+        return _cached_robot_functions(law, prefix)
+    return _build_robot_functions(law, prefix)
+
+
+@lru_cache(maxsize=LAW_CACHE_SIZE)
+def _cached_robot_functions(law: PathFollowingLaw, prefix: str) -> dict[str, ca.Function]:
+    return _build_robot_functions(law, prefix)
+
+
+def _build_robot_functions(law: PathFollowingLaw, prefix: str) -> dict[str, ca.Function]:
     sym = _inputs()
     args = [sym[n] for n in INPUT_NAMES]
-    values, rate = _closed_loop(*args)
+    values, rate = _closed_loop(law, *args)
     opts = {"cse": True}
     controller = ca.Function(
         f"{prefix}controller", args,

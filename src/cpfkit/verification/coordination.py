@@ -5,7 +5,7 @@ id     equation            statement
 =====  ==================  ====================================================
 C1     (16), (18)          the matrix law (16) equals the decentralized law (18)
 C2     (13), (20)          sigma(A_cl) = {-a} + roots of l^2 + a l + b mu, no C
-C3     (17)                (17) iff both roots of l^2 + a l + b mu are stable
+C3     (17)                the production (17) iff both roots of l^2 + a l + b mu are stable
 C4     Lin's lemma         globally reachable vertex iff 0 is a simple eigenvalue
 =====  ==================  ====================================================
 
@@ -23,13 +23,14 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+import cpfkit.coordination.condition17 as eq17
 from cpfkit.coordination.analysis import matched_deviation
 from cpfkit.coordination.closed_loop import (
     closed_loop_eigenvalues,
     closed_loop_matrix,
     closed_loop_matrix_symbolic,
 )
-from cpfkit.coordination.condition17 import condition17_margin, derive_root_condition
+from cpfkit.coordination.condition17 import derive_root_condition
 from cpfkit.coordination.decomposition import decomposition, exact_decomposition
 from cpfkit.graph.digraph import Digraph, laplacian_from_weighted_edges
 from cpfkit.graph.reachability import (
@@ -195,38 +196,59 @@ def _check_c2(ctx: VerifyContext) -> Outcome:
 
 
 # --------------------------------------------------------------------------- C3
-def check_root_condition(margin: Callable[..., Any] = condition17_margin) -> Outcome:
-    """C3: (17) is exactly the stability condition of ``lambda^2 + a lambda + b mu``.
+def check_root_condition(condition: Any = None) -> Outcome:
+    """C3: (17) as the code writes it is the stability condition of ``lambda^2 + a lambda + b mu``.
+
+    ``condition`` is the module that writes (17) (default
+    :mod:`cpfkit.coordination.condition17`, looked up when the check runs, so
+    that a replaced function is what gets proven). Its four functions are
+    proven, not retyped: ``root_condition_ratio`` (Im^2/Re), ``condition17_gap``
+    (``a^2 - b ratio``), ``b_max_of`` and ``a_min_of``.
 
     With roots ``-a/2 +- z``, ``z = x + i y``, ``z^2 = a^2/4 - b mu``: both are
     stable iff ``x^2 < a^2/4``. Eliminating y gives a monic quadratic f in
     ``t = x^2`` with ``f(0) = -(b mu_i)^2/4 <= 0``, so ``x^2 < a^2/4`` iff
-    ``f(a^2/4) > 0``. The claim holds when ``f(a^2/4) = k * margin`` with a
-    factor ``k`` that is positive for all ``a, b, mu_r > 0`` and real
-    ``mu_i``, and when the imaginary-axis crossing ``lambda = i omega`` occurs
-    exactly at ``margin = 0``.
+    ``f(a^2/4) > 0``. The claim holds when
+
+    1. ``f(a^2/4) = k * gap`` with a factor ``k`` that is positive for all
+       ``a, b, mu_r > 0`` and real ``mu_i`` (``sp.simplify``, ``sp.factor``,
+       then ``is_positive``);
+    2. the imaginary-axis crossing ``lambda = i omega`` (``sp.solve``) occurs at
+       exactly one ``b``, and that ``b`` is ``b_max_of(a, ratio)``;
+    3. ``gap`` vanishes at ``a = a_min_of(b, ratio) >= 0`` (``sp.simplify``,
+       ``is_nonnegative``); as ``gap`` is ``a^2`` minus a term free of ``a``,
+       it is positive exactly for ``a > a_min``.
     """
+    eq = condition if condition is not None else eq17
     d = derive_root_condition()
     a, b, mu_r, mu_i = (d.symbols[k] for k in ("a", "b", "mu_r", "mu_i"))
     t = d.quadratic.gen
     f = d.quadratic
     if f.degree() != 2 or sp.simplify(f.as_expr().subs(t, 0) + (b * mu_i) ** 2 / 4) != 0:
         return Outcome(False, f"unexpected eliminant quadratic {f.as_expr()}")
-    expr = margin(a, b, mu_r, mu_i)
-    factor = sp.factor(sp.simplify(d.at_boundary / expr))
+    ratio = eq.root_condition_ratio(mu_r, mu_i)
+    gap = eq.condition17_gap(a, b, ratio)
+    factor = sp.factor(sp.simplify(d.at_boundary / gap))
     if factor.is_positive is not True:
-        return Outcome(False, f"f(a^2/4) / margin = {factor} is not positive: the margin is "
-                              "not the root condition")
-    if len(d.crossing_b) != 1 or sp.simplify(margin(a, d.crossing_b[0], mu_r, mu_i)) != 0:
-        return Outcome(False, f"imaginary-axis crossing at b = {d.crossing_b}, where the margin "
-                              "does not vanish")
-    return Outcome(True, f"f(a^2/4) = {factor} * (a^2/b - mu_i^2/mu_r) with {factor} > 0; "
-                         f"roots cross Re = 0 only at b = {d.crossing_b[0]} = b_max")
+        return Outcome(False, f"part 1: f(a^2/4) / condition17_gap = {factor} is not positive: "
+                              f"root_condition_ratio = {ratio} is not the root condition")
+    b_max = eq.b_max_of(a, ratio)
+    if len(d.crossing_b) != 1 or sp.simplify(d.crossing_b[0] - b_max) != 0:
+        return Outcome(False, f"part 2: the roots cross Re = 0 at b = {d.crossing_b}, but "
+                              f"b_max_of gives {b_max}")
+    a_min = eq.a_min_of(b, ratio, sp.sqrt)
+    if (sp.simplify(gap.subs(a, a_min)) != 0 or a_min.is_nonnegative is not True
+            or sp.expand(gap - a**2).has(a)):
+        return Outcome(False, f"part 3: condition17_gap does not vanish at a = a_min_of = {a_min}")
+    return Outcome(True, f"root_condition_ratio = {ratio}; f(a^2/4) = {factor} * "
+                         f"condition17_gap with {factor} > 0; roots cross Re = 0 only at "
+                         f"b = {d.crossing_b[0]} = b_max_of; condition17_gap(a_min_of) = 0")
 
 
 @claim("C3", "(17)", "exact",
        "for complex mu with Re mu > 0, both roots of lambda^2 + a lambda + b mu have negative "
-       "real part iff a^2/b > Im(mu)^2/Re(mu) (17), derived symbolically")
+       "real part iff a^2/b > Im(mu)^2/Re(mu) (17), for the functions that decide (17) in "
+       "condition17, b_max, a_min, the eigen report and the certificate")
 def _check_c3(ctx: VerifyContext) -> Outcome:
     return check_root_condition()
 
@@ -269,6 +291,6 @@ def check_lin_lemma(context: VerifyContext,
 
 @claim("C4", "Lin's lemma", "exact+sampled",
        "a digraph has a globally reachable vertex exactly when 0 is a simple eigenvalue of L",
-       cost=1.8)
+       cost=2.3)
 def _check_c4(ctx: VerifyContext) -> Outcome:
     return check_lin_lemma(ctx)
