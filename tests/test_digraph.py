@@ -281,7 +281,7 @@ def test_json_and_toml_files(tmp_path):
     ("g.json", '{"n": "3", "edges": [[1, 2]]}', r"graph.n must be an integer"),
     ("g.json", '{"edges": "1:2"}', r"graph.edges must be a list"),
     ("g.json", '{"edges": [[1, 2]], "description": 5}', r"description must be a string"),
-    ("g.json", '{"edges": [[1, 2.0]]}', r"labels must be integers, got Decimal\('2.0'\)"),
+    ("g.json", '{"edges": [[1, 2.0]]}', r"labels must be integers, got 2.0$"),
     ("g.json", '{"edges": [[1, 2, NaN]]}', r"non-finite number NaN is not allowed"),
     ("g.json", '{"edges": [[1, 2]', r"is not valid JSON"),
     ("g.toml", 'edges = [[1, 2]\n', r"is not valid TOML"),

@@ -317,7 +317,7 @@ def test_run_options_are_checked(tmp_path, capsys):
                                                   r"got 'gif'"):
         run(None, tmp_path / "x", figure_format="gif")
     code, _, err = _run_cli(["--out", str(tmp_path / "y"), "--jobs", "0"], capsys)
-    assert code == 2 and "error: jobs must be an integer >= 1, got 0" in err
+    assert code == 2 and "error: --jobs must be an integer >= 1, got 0" in err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -21,12 +21,21 @@ __all__ = [
     "DIRECT_MAX_VEHICLES",
     "EDGES_LISTED_MAX",
     "EXACT_MAX_VEHICLES",
+    "GAIN_RANGE",
     "LAW_CACHE_SIZE",
     "LINK_FAILURE_WORK_LIMIT",
+    "MAX_ANGLE",
+    "MAX_DECIMAL_EXPONENT",
+    "MAX_DIGITS",
+    "MAX_INPUT_BYTES",
     "MAX_LEGEND_ROBOTS",
+    "MAX_LENGTH",
     "MAX_POINTS",
+    "MAX_RATE",
     "MAX_STEPS",
+    "MAX_VEHICLES",
     "POLYNOMIAL_SHOWN_MAX",
+    "RADIUS_RANGE",
     "REACHABLE_LISTED_MAX",
     "REPR_EDGES",
     "ROUTH_BIT_LIMIT",
@@ -35,6 +44,8 @@ __all__ = [
     "SINK_MEMBERS_LISTED",
     "SINK_SETS_LISTED",
     "SPECTRUM_MAX_VEHICLES",
+    "SPEED_RANGE",
+    "TIME_RANGE",
 ]
 
 # --------------------------------------------------------------------------- dense linear algebra
@@ -68,6 +79,41 @@ DIRECT_MAX_VEHICLES = 24
 #: at most this (float weights bring 52-bit denominators, and the exact charpoly's cost grows
 #: with the bit length of the entries).
 DIRECT_BIT_LIMIT = 30_000
+
+# --------------------------------------------------------------------------- input files and values
+#: Largest scenario or graph file read (bytes): the largest real input is a few kB; the limit is
+#: checked before reading (and by reading at most one byte more), so /dev/zero or a 1 GB file is
+#: refused at once instead of filling the memory.
+MAX_INPUT_BYTES = 16 * 2**20
+#: Largest number of vehicles (robots) and largest vehicle label of a graph or scenario: beyond
+#: DENSE_MAX_VEHICLES only the block spectrum is computed, and at this n its O(n) arrays are a few
+#: MB; a label such as 10**20 (a typo) would otherwise ask for n = 10**20 vehicles.
+MAX_VEHICLES = 100_000
+#: Most significant digits of a number read exactly (decimal text, p/q or an integer): float64
+#: needs 17; a bound keeps the exact arithmetic (Fractions, the Routh array) cheap.
+MAX_DIGITS = 1000
+#: Largest |decimal exponent| of a number read exactly: float64 spans about 4.9e-324 to 1.8e308,
+#: and Fraction("1e999999999") would build a billion-digit integer (a hang) before any check.
+MAX_DECIMAL_EXPONENT = 400
+#: Range of the gains k1..k4, eps0, a, b and the width delta of a scenario, and of ``-a``/``-b``:
+#: wide for a control engineer, yet products of three gains (1e18) and their reciprocals stay far
+#: inside float32 (about 1.2e-38 to 3.4e38), so the float C package compiles and runs; k1 = 1e-320
+#: (subnormal) or 1e300 would underflow or overflow it.
+GAIN_RANGE = (1e-6, 1e6)
+#: Largest |coordinate| [m] of a scenario (positions, path centres and points, abscissae s): 1000
+#: km; squared distances (1e12) still fit float32, 1e300 would overflow in the first step.
+MAX_LENGTH = 1e6
+#: Range [m] of a circle's radius and of the path radii R_i = ds_i/dxi_i (``--radii``): the
+#: curvature 1/R stays <= 1e6 and R <= MAX_LENGTH.
+RADIUS_RANGE = (1e-6, 1e6)
+#: Largest |angle| [rad] (psi, heading, start_angle): float32 still resolves 1e-4 rad at 1e3 rad.
+MAX_ANGLE = 1e3
+#: Range of the leader's speed v_L (m/s or rad/s); a robot's |v| is at most the upper bound.
+SPEED_RANGE = (1e-6, 1e3)
+#: Largest |yaw rate| r [rad/s] of an initial state.
+MAX_RATE = 1e3
+#: Range [s] of the step dt and of the duration (duration / dt is also bounded by MAX_STEPS).
+TIME_RANGE = (1e-6, 1e8)
 
 # --------------------------------------------------------------------------- simulation
 #: Upper bound on duration / dt: a sanity bound that catches a mistyped dt (the trajectory holds

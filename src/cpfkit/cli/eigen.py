@@ -75,7 +75,10 @@ def _plot_target(text: str, force: bool) -> Path:
     if path.suffix.lower() not in PLOT_FORMATS:
         raise CpfkitError(f"--plot must end in {', '.join(PLOT_FORMATS)}, got {text!r}")
     if not path.parent.is_dir():
-        raise CpfkitError(f"--plot directory {str(path.parent)!r} does not exist")
+        state = "is not a directory" if path.parent.exists() else "does not exist"
+        raise CpfkitError(f"--plot directory {str(path.parent)!r} {state}")
+    if path.is_dir():
+        raise CpfkitError(f"--plot {text!r} is a directory; give a file name")
     if path.exists() and not force:
         raise CpfkitError(f"--plot {text!r} exists; pass --force to overwrite it")
     return path
@@ -88,18 +91,26 @@ def _write_figure(figure: object, path: Path, force: bool) -> None:
     which fails rather than overwrite a file created in the meantime. Nothing
     is left behind on failure.
     """
-    tmpdir = tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        tmpdir = tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent)
+    except OSError as exc:
+        raise CpfkitError(f"--plot {str(path)!r} cannot be written: "
+                          f"{exc.strerror or exc}") from None
     tmp = os.path.join(tmpdir, path.name)
     try:
         figure.savefig(tmp, format=path.suffix[1:].lower())  # type: ignore[attr-defined]
         if force:
             os.replace(tmp, path)
         else:
-            try:
-                os.link(tmp, path)
-            except FileExistsError:
-                raise CpfkitError(f"--plot {str(path)!r} exists; pass --force to "
-                                  "overwrite it") from None
+            os.link(tmp, path)
+    except FileExistsError:
+        raise CpfkitError(f"--plot {str(path)!r} exists; pass --force to "
+                          "overwrite it") from None
+    except IsADirectoryError:
+        raise CpfkitError(f"--plot {str(path)!r} is a directory; give a file name") from None
+    except OSError as exc:
+        raise CpfkitError(f"--plot {str(path)!r} cannot be written: "
+                          f"{exc.strerror or exc}") from None
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
 

@@ -13,12 +13,17 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from cpfkit.errors import CpfkitError
+
 if TYPE_CHECKING:
     from cpfkit.simulation.scenario import Scenario
     from cpfkit.symbolic.control_law import GainsLike, PathFollowingLaw
 
-__all__ = ["DEFAULT_DELTA", "REPORT_FORMATS", "SIGMA_KINDS", "add_force", "add_format",
-           "add_law", "add_out", "add_scenario", "law_of", "scenario_of"]
+__all__ = ["DEFAULT_DELTA", "MAX_JOBS", "MAX_SAMPLES", "MAX_SEED", "MAX_SIMULATION_BYTES",
+           "MIN_SAMPLES", "REPORT_FORMATS", "SIGMA_KINDS", "SIMULATION_VALUES_PER_ROBOT",
+           "ArgumentError", "add_force", "add_format", "add_law", "add_out", "add_scenario",
+           "check_jobs", "check_samples", "check_seed", "check_simulation_size", "law_of",
+           "scenario_of"]
 
 #: ``--sigma`` choices (:data:`cpfkit.symbolic.control_law.SIGMA_KINDS`).
 SIGMA_KINDS = ("paper", "smooth")
@@ -26,6 +31,71 @@ SIGMA_KINDS = ("paper", "smooth")
 DEFAULT_DELTA = 0.05
 #: ``--format`` choices of the reports that have text and JSON forms.
 REPORT_FORMATS = ("text", "json")
+
+# ---------------------------------------------------------------- limits of the arguments
+#: Fewest ``--samples`` of a sampled claim: fewer would not make the check meaningful.
+MIN_SAMPLES = 10_000
+#: Most ``--samples`` of a sampled claim: 100 times the default; at this bound the sampled
+#: claims V1, A1, D1, C2 take 3.6 min and 470 MB peak in one process (development machine), so
+#: more is refused before anything is allocated.
+MAX_SAMPLES = 1_000_000
+#: Largest ``--seed``: the seeds numpy's generators take are 0 .. 2**32 - 1 here.
+MAX_SEED = 2**32 - 1
+#: Most ``--jobs`` worker processes: each is a Python interpreter with the claims, CasADi and
+#: sympy loaded (120 MB before it checks anything), so 256 of them already need 30 GB.
+MAX_JOBS = 256
+#: Doubles a simulation keeps per robot and step: the 6 states and 8 outputs (F, N, s_dot,
+#: x_e, y_e, psi_e, xi, eta).
+SIMULATION_VALUES_PER_ROBOT = 6 + 8
+#: Largest memory [bytes] a simulation may need (steps x robots x values x 8 bytes): 2 GiB;
+#: a longer or larger run is refused before allocating.
+MAX_SIMULATION_BYTES = 2 * 1024**3
+
+
+class ArgumentError(CpfkitError, ValueError):
+    """A command-line argument is out of its range."""
+
+
+def _integer(name: str, value: int, low: int, high: int, noun: str = "") -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ArgumentError(f"{name} must be an integer, got {value!r}")
+    if value < low:
+        raise ArgumentError(f"{name} must be {noun}>= {low}, got {value}")
+    if value > high:
+        raise ArgumentError(f"{name} must be {noun}<= {high}, got {value}")
+    return value
+
+
+def check_seed(value: int) -> int:
+    """``--seed`` in ``[0, MAX_SEED]``, else :class:`ArgumentError`."""
+    return _integer("--seed", value, 0, MAX_SEED)
+
+
+def check_samples(value: int) -> int:
+    """``--samples`` in ``[MIN_SAMPLES, MAX_SAMPLES]``, else :class:`ArgumentError`."""
+    return _integer("--samples", value, MIN_SAMPLES, MAX_SAMPLES)
+
+
+def check_jobs(value: int | None) -> int | None:
+    """``--jobs`` in ``[1, MAX_JOBS]`` (None: the default), else :class:`ArgumentError`."""
+    return None if value is None else _integer("--jobs", value, 1, MAX_JOBS, "an integer ")
+
+
+def check_simulation_size(steps: int, robots: int) -> None:
+    """Refuse a simulation that would need more than :data:`MAX_SIMULATION_BYTES`.
+
+    Raises
+    ------
+    ArgumentError
+        Naming the steps, robots and both sizes.
+    """
+    need = (steps + 1) * robots * SIMULATION_VALUES_PER_ROBOT * 8
+    if need > MAX_SIMULATION_BYTES:
+        raise ArgumentError(
+            f"the simulation (--duration / --dt) must need <= {MAX_SIMULATION_BYTES / 2**30:.0f} "
+            f"GiB, got {steps} steps x {robots} robots x {SIMULATION_VALUES_PER_ROBOT} values x "
+            f"8 bytes = {need / 2**30:.1f} GiB")
+
 
 _SIGMA_HELP = (
     "approach angle sigma of Proposition 1: 'paper' is the paper's, with |y_e| (only C^1 at "

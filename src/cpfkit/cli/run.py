@@ -84,11 +84,12 @@ def _steps(done: int, total: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit run`` and return its exit code."""
-    from cpfkit.cli.options import scenario_of
+    from cpfkit.cli.options import check_jobs, check_simulation_size, scenario_of
     from cpfkit.reports.run import run as run_design
 
-    jobs = default_jobs() if args.jobs is None else args.jobs
+    jobs = default_jobs() if check_jobs(args.jobs) is None else args.jobs
     scenario = scenario_of(args)
+    check_simulation_size(scenario.steps, scenario.n)
     print(f"cpfkit run: {args.scenario or 'the built-in Section IV scenario'} -> {args.out}",
           file=sys.stderr)
     result = run_design(scenario, args.out, force=args.force, figure_format=args.figure_format,

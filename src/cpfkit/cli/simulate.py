@@ -57,7 +57,7 @@ def _progress(done: int, total: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit simulate`` and return its exit code."""
-    from cpfkit.cli.options import scenario_of
+    from cpfkit.cli.options import check_simulation_size, scenario_of
     from cpfkit.reports.output import atomic_directory
     from cpfkit.reports.trajectory import (
         format_summary,
@@ -67,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     from cpfkit.simulation.simulate import simulate
 
     scenario = scenario_of(args).with_time(args.dt, args.duration)
+    check_simulation_size(scenario.steps, scenario.n)
     long_run = scenario.steps * scenario.n >= 50_000
     with atomic_directory(args.out, force=args.force) as tmp:
         result = simulate(scenario, backend=args.backend,

@@ -32,9 +32,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(f"--{name}", type=float, default=getattr(defaults, name),
                        help=f"gain {name} of sampled checks (default: {getattr(defaults, name)})")
     p.add_argument("--samples", type=int, default=10_000,
-                   help="random states per sampled check (default: 10000, minimum 10000)")
+                   help="random states per sampled check (default: 10000; 10000 to 1000000)")
     p.add_argument("--seed", type=int, default=VerifyContext.seed,
-                   help="random seed of sampled checks")
+                   help="random seed of sampled checks (0 to 2**32 - 1)")
     p.add_argument("--jobs", type=int, metavar="N",
                    help="worker processes that check claims side by side (default: one per "
                         "CPU; 1 checks them in this process); the results do not depend on it")
@@ -44,14 +44,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit verify`` and return its exit code."""
-    from cpfkit.cli.options import law_of
+    from cpfkit.cli.options import check_jobs, check_samples, check_seed, law_of
     from cpfkit.reports.verification import format_claims
-    from cpfkit.verification.registry import ClaimError, run_claims
+    from cpfkit.verification.registry import run_claims
 
+    check_samples(args.samples)
+    check_seed(args.seed)
+    check_jobs(args.jobs)
     gains = Gains(k1=args.k1, k2=args.k2, k3=args.k3, k4=args.k4, eps0=args.eps0)
     law = law_of(args, gains)
-    if args.samples < 10_000:
-        raise ClaimError(f"--samples must be >= 10000, got {args.samples}")
     jobs = default_jobs() if args.jobs is None else args.jobs
     results = run_claims(args.claims, VerifyContext(gains=gains, law=law, samples=args.samples,
                                                     seed=args.seed), jobs=jobs)

@@ -4,7 +4,11 @@ The cache key is the sha256 of the library sources (which name the law, so
 the paper's and the smooth sigma are built apart), the compiler command and
 the compiler's ``--version``; the library is built in a temporary directory
 beside its final place and moved there atomically, so concurrent builds and
-interrupted builds never leave a broken file under the final name.
+interrupted builds never leave a broken file under the final name. The
+sha256 of each library is stored beside it (``NAME.so.sha256``); a cached
+library that does not match it (truncated, corrupt) is rebuilt, and when the
+cache cannot be written the library is built in a temporary directory of this
+process, removed at exit.
 
 The cache directory is ``$CPFKIT_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/cpfkit`` (``~/.cache/cpfkit``).
@@ -12,8 +16,10 @@ The cache directory is ``$CPFKIT_CACHE_DIR`` if set, else
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
+import shutil
 import subprocess
 import tempfile
 from collections.abc import Sequence
@@ -107,16 +113,64 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
     for name, text in package.files.items():
         key.update(name.encode() + b"\0" + text.encode() + b"\0")
     key.update("\0".join([cc, *flags, version]).encode())
-    root = Path(cache) if cache is not None else cache_dir()
+    root = Path(os.path.abspath(cache if cache is not None else cache_dir()))  # cwd=build below
     digest = key.hexdigest()[:KEY_HEX_DIGITS]
     target = root / f"libcpf-{precision}-{package.law.sigma_kind}-{digest}.so"
     if target.is_file():
-        return target
-    root.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".build-", dir=root) as tmp:
+        if _intact(target):
+            return target
+        _discard(target)  # truncated or corrupt (an interrupted copy, a full disk): rebuild it
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        build = tempfile.mkdtemp(prefix=".build-", dir=root)
+    except OSError:
+        # The cache cannot be written: build for this process only, in a private temporary
+        # directory that is removed when the process exits.
+        root = Path(tempfile.mkdtemp(prefix="cpfkit-build-"))
+        atexit.register(shutil.rmtree, root, ignore_errors=True)
+        target = root / target.name
+        build = tempfile.mkdtemp(prefix=".build-", dir=root)
+    try:
         for name, text in package.files.items():
-            (Path(tmp) / name).write_text(text, encoding="utf-8")
-        out = Path(tmp) / target.name
-        run_compiler([cc, *flags, "-o", str(out), "cpf_gen.c", "cpf.c", "-lm"], cwd=tmp)
+            (Path(build) / name).write_text(text, encoding="utf-8")
+        out = Path(build) / target.name
+        run_compiler([cc, *flags, "-o", str(out), "cpf_gen.c", "cpf.c", "-lm"], cwd=build)
+        checksum = Path(build) / _checksum_of(target).name
+        checksum.write_text(_sha256(out), encoding="ascii")
+        os.replace(checksum, _checksum_of(target))
         os.replace(out, target)
+    except OSError as exc:
+        raise CodegenError(f"the C library cannot be written to the build cache {str(root)!r} "
+                           f"($CPFKIT_CACHE_DIR): {exc.strerror or exc}") from None
+    finally:
+        shutil.rmtree(build, ignore_errors=True)
     return target
+
+
+def _checksum_of(library: Path) -> Path:
+    return library.with_name(library.name + ".sha256")
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _intact(library: Path) -> bool:
+    """Whether ``library`` is the file that was built: its sha256 is the one stored beside it.
+
+    A truncated or corrupt shared object must not reach the dynamic loader: it
+    may fail to load or, mapped beyond its end, kill the process with SIGBUS.
+    A library without its checksum (an older cache) is rebuilt once.
+    """
+    try:
+        return _checksum_of(library).read_text(encoding="ascii").strip() == _sha256(library)
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def _discard(library: Path) -> None:
+    for path in (library, _checksum_of(library)):
+        try:
+            path.unlink()
+        except OSError:
+            pass  # read-only cache: the rebuilt library replaces it, or the build says why

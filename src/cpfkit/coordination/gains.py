@@ -3,17 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from decimal import Decimal
 from fractions import Fraction
 
-from cpfkit._validate import exact_number, parse_number, positive_finite
+from cpfkit._validate import exact_number, parse_number, positive_finite, shown
 from cpfkit.errors import GainsError
 
 __all__ = ["CoordinationGains"]
 
 
 def _show(value: object) -> str:
-    return str(value) if isinstance(value, Fraction | Decimal) else repr(value)
+    return shown(value)
 
 
 def _positive_exact(name: str, value: object) -> Fraction:
@@ -41,6 +40,9 @@ class CoordinationGains:
         decimals are kept exactly in ``a_exact``).
     b : float or Fraction
         Coordination gain [1/s^2 per unit of xi], ``b > 0`` and finite.
+
+    Any magnitude float64 holds is allowed here (the eigen-analysis is scale-safe); a
+    scenario file further bounds them to :data:`~cpfkit.limits.GAIN_RANGE` for the C package.
 
     Attributes
     ----------

@@ -10,10 +10,9 @@ from collections.abc import Sequence
 from fractions import Fraction
 from typing import Any
 
-import numpy as np
-
-from cpfkit._validate import exact_number, parse_number
+from cpfkit._validate import exact_number, in_range, parse_number, shown
 from cpfkit.errors import ScenarioError
+from cpfkit.limits import RADIUS_RANGE
 
 __all__ = ["parse_radii", "path_radii"]
 
@@ -38,14 +37,22 @@ def path_radii(radii: Sequence[Any] | None, n: int) -> tuple[Fraction, ...]:
     out = []
     for k, r in enumerate(values, start=1):
         exact = exact_number(f"radii[{k}]", r, ScenarioError)
-        if exact <= 0 or not np.isfinite(float(exact)) or float(exact) == 0.0:
-            raise ScenarioError(f"radii[{k}] must be > 0 (R_i = ds_i/dxi_i), got {r!r}")
+        if exact <= 0:
+            raise ScenarioError(f"radii[{k}] must be > 0 (R_i = ds_i/dxi_i), got {shown(r)}")
+        try:
+            positive = float(exact) > 0.0
+        except OverflowError:
+            positive = False
+        if not positive:
+            raise ScenarioError(f"radii[{k}] must be > 0 and finite in float64 "
+                                f"(R_i = ds_i/dxi_i), got {shown(r)}")
         out.append(exact)
     return tuple(out)
 
 
 def parse_radii(text: str, n: int) -> tuple[Fraction, ...]:
-    """Parse ``"2,3,4"`` into exact radii for ``n`` vehicles.
+    """Parse ``"2,3,4"`` into exact radii for ``n`` vehicles, each in
+    :data:`~cpfkit.limits.RADIUS_RANGE` (1e-6 to 1e6).
 
     Examples
     --------
@@ -53,5 +60,9 @@ def parse_radii(text: str, n: int) -> tuple[Fraction, ...]:
     (Fraction(2, 1), Fraction(3, 1), Fraction(4, 1))
     """
     items = [t for t in text.split(",")]
-    return path_radii([parse_number(f"radii[{k}]", t, ScenarioError)
-                       for k, t in enumerate(items, start=1)], n)
+    radii = path_radii([parse_number(f"radii[{k}]", t, ScenarioError)
+                        for k, t in enumerate(items, start=1)], n)
+    for k, (r, t) in enumerate(zip(radii, items, strict=True), start=1):
+        in_range(f"radii[{k}]", r, RADIUS_RANGE, "limits.RADIUS_RANGE", ScenarioError,
+                 shown_as=t.strip())
+    return radii

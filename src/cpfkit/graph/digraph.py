@@ -24,9 +24,10 @@ import scipy.sparse as sps
 import sympy as sp
 
 from cpfkit._arrays import readonly
+from cpfkit._validate import shown
 from cpfkit.errors import GraphError
 from cpfkit.graph.entries import label, matrix_entries, show_entry, weight_values
-from cpfkit.limits import REPR_EDGES
+from cpfkit.limits import MAX_VEHICLES, REPR_EDGES
 
 __all__ = ["Digraph", "laplacian_from_weighted_edges"]
 
@@ -102,9 +103,13 @@ class Digraph:
     def __post_init__(self) -> None:
         n = self.n
         if isinstance(n, bool) or not isinstance(n, Integral):
-            raise GraphError(f"graph.n must be an integer, got {n!r}")
+            raise GraphError(f"graph.n must be an integer, got {shown(n)}")
         if n < 1:
-            raise GraphError(f"graph must have at least one vehicle (empty graph), got n = {n}")
+            raise GraphError(f"graph must have at least one vehicle (empty graph), "
+                             f"got n = {shown(n)}")
+        if n > MAX_VEHICLES:
+            raise GraphError(f"graph must have at most {MAX_VEHICLES} vehicles "
+                             f"(limits.MAX_VEHICLES), got n = {shown(n)}")
         edges = np.asarray(self.edges)
         if edges.size == 0:
             edges = np.zeros((0, 2), dtype=np.int64)
@@ -140,8 +145,10 @@ class Digraph:
         bad = np.flatnonzero(~(np.isfinite(weights) & (weights > 0)))
         if bad.size:
             k = int(bad[0])
+            exact = self.exact_weights
+            given = exact[k] if exact and k < len(exact) else weights[k]
             raise GraphError(f"graph.weights[{k}] of edge {edges[k].tolist()} must be finite "
-                             f"and > 0 (negative weights are rejected), got {weights[k]!r}")
+                             f"and > 0 (negative weights are rejected), got {shown(given)}")
         degree = np.bincount(edges[:, 0] - 1, weights=weights, minlength=n)
         if not np.all(np.isfinite(degree)):
             v = int(np.flatnonzero(~np.isfinite(degree))[0])

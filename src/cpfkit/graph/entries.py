@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from cpfkit._validate import exact_number, parse_number
+from cpfkit._validate import exact_number, parse_number, shown
 from cpfkit.errors import GraphError
+from cpfkit.limits import MAX_VEHICLES
 
 __all__ = ["label", "matrix_entries", "show_entry", "weight_values"]
 
@@ -29,9 +30,15 @@ def _is_exact(value: object) -> bool:
 
 
 def label(name: str, value: object) -> int:
-    """An integer vehicle label (bools and floats are rejected)."""
+    """An integer vehicle label, at most :data:`~cpfkit.limits.MAX_VEHICLES` in magnitude.
+
+    Bools and floats are rejected; labels below 1 are reported by the digraph (out of range 1..n).
+    """
     if isinstance(value, bool) or not isinstance(value, Integral):
-        raise GraphError(f"{name} labels must be integers, got {value!r}")
+        raise GraphError(f"{name} labels must be integers, got {shown(value)}")
+    if abs(int(value)) > MAX_VEHICLES:
+        raise GraphError(f"{name} label must be in 1..{MAX_VEHICLES} (limits.MAX_VEHICLES), "
+                         f"got {shown(value)}")
     return int(value)
 
 
@@ -48,7 +55,7 @@ def weight_values(raw: list[Any], pairs: np.ndarray
             value = exact_number(name, w, GraphError)
         if value <= 0:
             raise GraphError(f"{name} of edge {pairs[k].tolist()} must be > 0 (negative weights "
-                             f"are rejected), got {w!r}")
+                             f"are rejected), got {shown(w)}")
         exact.append(value)
     values = np.array([_to_float(w) for w in exact], dtype=np.float64)
     return values, (tuple(exact) if exact_input else None)
@@ -89,14 +96,17 @@ def matrix_entries(name: str, matrix: Any) -> tuple[np.ndarray, list[list[Fracti
                              f"got {float(values[r, c])!r}")
         return values, None
     if isinstance(matrix, str | bytes) or not isinstance(matrix, Sequence | np.ndarray):
-        raise GraphError(f"{name} must be a square matrix (list of rows), got {matrix!r}")
+        raise GraphError(f"{name} must be a square matrix (list of rows), got {shown(matrix)}")
     rows_in = list(matrix)
     n = len(rows_in)
     if n == 0:
         raise GraphError(f"{name} is 0 x 0: empty graph")
+    if n > MAX_VEHICLES:
+        raise GraphError(f"{name} must have at most {MAX_VEHICLES} rows (limits.MAX_VEHICLES), "
+                         f"got {n}")
     for r, row in enumerate(rows_in):
         if isinstance(row, str | bytes) or not isinstance(row, Sequence | np.ndarray):
-            raise GraphError(f"{name} row {r + 1} must be a list of numbers, got {row!r}")
+            raise GraphError(f"{name} row {r + 1} must be a list of numbers, got {shown(row)}")
         if len(row) != n:
             raise GraphError(f"{name} must be a square matrix: {n} rows but row {r + 1} has "
                              f"length {len(row)}")
@@ -105,7 +115,7 @@ def matrix_entries(name: str, matrix: Any) -> tuple[np.ndarray, list[list[Fracti
         for c, x in enumerate(row):
             if isinstance(x, bool) or not isinstance(x, Real | Decimal):
                 raise GraphError(f"{name} entry ({r + 1}, {c + 1}) must be a finite real number, "
-                                 f"got {x!r}")
+                                 f"got {shown(x)}")
     exact_input = all(_is_exact(x) for row in entries for x in row)
     exact_rows: list[list[Fraction]] = []
     for r, row in enumerate(entries):
@@ -116,5 +126,5 @@ def matrix_entries(name: str, matrix: Any) -> tuple[np.ndarray, list[list[Fracti
     if bad.size:
         r, c = (int(x) for x in bad[0])
         raise GraphError(f"{name} entry ({r + 1}, {c + 1}) must be finite in float64, "
-                         f"got {entries[r][c]!r}")
+                         f"got {shown(entries[r][c])}")
     return values, (exact_rows if exact_input else None)

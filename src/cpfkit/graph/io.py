@@ -15,6 +15,12 @@ vehicle i receives from vehicle j:
 ``description``
     Optional free text.
 
+A file is at most :data:`~cpfkit.limits.MAX_INPUT_BYTES` of UTF-8; duplicate
+JSON keys are rejected; labels and ``n`` are at most
+:data:`~cpfkit.limits.MAX_VEHICLES`; numbers have at most
+:data:`~cpfkit.limits.MAX_DIGITS` digits and a decimal exponent within
+:data:`~cpfkit.limits.MAX_DECIMAL_EXPONENT`.
+
 Exactly one of ``edges``, ``adjacency`` and ``laplacian`` must be present.
 Numbers are read exactly (decimals as decimals, not binary floats), so
 ``--exact`` certificates see the values that were written.
@@ -28,8 +34,11 @@ from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
+from cpfkit._input import read_input_text
+from cpfkit._validate import shorten, shown
 from cpfkit.errors import GraphError
 from cpfkit.graph.digraph import Digraph
+from cpfkit.limits import MAX_DIGITS, MAX_VEHICLES
 
 __all__ = ["GRAPH_KEYS", "graph_document", "load_graph", "parse_edges", "parse_laplacian"]
 
@@ -39,6 +48,36 @@ GRAPH_KEYS = ("n", "edges", "adjacency", "laplacian", "description")
 
 def _reject_constant(name: str) -> Any:
     raise GraphError(f"non-finite number {name} is not allowed")
+
+
+def _parse_int(text: str) -> int:
+    digits = len(text.lstrip("-"))
+    if digits > MAX_DIGITS:
+        raise GraphError(f"an integer must have at most {MAX_DIGITS} digits (limits.MAX_DIGITS), "
+                         f"got {shorten(text, 'digits')}")
+    return int(text)
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise GraphError(f"duplicate key {key!r}: each key may appear once in an object")
+        out[key] = value
+    return out
+
+
+def _json(text: str) -> Any:
+    """``text`` parsed as JSON exactly (decimals as Decimal), strictly (no NaN, no duplicate keys).
+
+    Raises GraphError for too deep nesting and overlong integers; JSONDecodeError for bad syntax.
+    """
+    try:
+        return json.loads(text, parse_float=Decimal, parse_int=_parse_int,
+                          parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+    except RecursionError:
+        raise GraphError("the JSON is nested too deeply (arrays or objects inside each other "
+                         "beyond Python's recursion limit)") from None
 
 
 def parse_edges(text: str, name: str = "--edges") -> Digraph:
@@ -60,14 +99,18 @@ def parse_edges(text: str, name: str = "--edges") -> Digraph:
     for k, raw in enumerate(items, start=1):
         item = raw.strip()
         parts = [p.strip() for p in item.split(":")]
-        where = f"{name} item {k} {item!r}"
+        where = f"{name} item {k} {shown(item)}"
         if not item:
             raise GraphError(f"{name} item {k} is empty (items are i:j or i:j:w, comma-separated)")
         if len(parts) not in (2, 3):
             raise GraphError(f"{where}: expected i:j or i:j:w")
         for label in parts[:2]:
             if not label.isdigit() or not label.isascii():
-                raise GraphError(f"{where}: vehicle labels must be integers >= 1, got {label!r}")
+                raise GraphError(f"{where}: vehicle labels must be integers >= 1, "
+                                 f"got {shown(label)}")
+            if len(label.lstrip("0")) > len(str(MAX_VEHICLES)) or int(label) > MAX_VEHICLES:
+                raise GraphError(f"{where}: vehicle labels must be <= {MAX_VEHICLES} "
+                                 f"(limits.MAX_VEHICLES), got {shorten(label, 'digits')}")
         edges.append([int(parts[0]), int(parts[1]), *parts[2:]])
     try:
         return Digraph.from_edges(edges)
@@ -88,7 +131,7 @@ def parse_laplacian(text: str, name: str = "--laplacian") -> Digraph:
     cpfkit.errors.GraphError: --laplacian: graph.laplacian row 2 must sum to 0 (L = D - A), got 1/2
     """
     try:
-        matrix = json.loads(text, parse_float=Decimal, parse_constant=_reject_constant)
+        matrix = _json(text)
     except json.JSONDecodeError as exc:
         raise GraphError(f"{name} is not a JSON matrix such as [[1,-1],[0,0]]: {exc}") from None
     except GraphError as exc:
@@ -113,14 +156,14 @@ def load_graph(path: str | Path) -> Digraph:
     if suffix not in (".json", ".toml"):
         raise GraphError(f"graph file {str(path)!r} must end in .json or .toml, got {suffix!r}")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_input_text(path, "graph file", GraphError)
     except FileNotFoundError:
         raise GraphError(f"graph file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GraphError(f"graph file {str(path)!r} cannot be read: {exc}") from None
+    except OSError as exc:
+        raise GraphError(f"graph file {str(path)!r} cannot be read: {exc.strerror}") from None
     try:
         if suffix == ".json":
-            document = json.loads(text, parse_float=Decimal, parse_constant=_reject_constant)
+            document = _json(text)
         else:
             document = tomllib.loads(text, parse_float=Decimal)
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
@@ -128,6 +171,12 @@ def load_graph(path: str | Path) -> Digraph:
                          f"{exc}") from None
     except GraphError as exc:
         raise GraphError(f"graph file {str(path)!r}: {exc}") from None
+    except RecursionError:
+        raise GraphError(f"graph file {str(path)!r} is nested too deeply") from None
+    except ValueError as exc:  # e.g. a TOML integer beyond Python's 4300-digit str limit
+        raise GraphError(f"graph file {str(path)!r} has a number that cannot be read "
+                         f"(at most {MAX_DIGITS} digits, limits.MAX_DIGITS): "
+                         f"{str(exc).split(';')[0]}") from None
     try:
         return graph_from_document(document)
     except GraphError as exc:
@@ -165,9 +214,12 @@ def graph_from_document(document: Any) -> Digraph:
     if given[0] == "edges":
         edges = document["edges"]
         if not isinstance(edges, list):
-            raise GraphError(f"graph.edges must be a list of [i, j] pairs, got {edges!r}")
+            raise GraphError(f"graph.edges must be a list of [i, j] pairs, got {shown(edges)}")
         if n is not None and (isinstance(n, bool) or not isinstance(n, int)):
-            raise GraphError(f"graph.n must be an integer, got {n!r}")
+            raise GraphError(f"graph.n must be an integer, got {shown(n)}")
+        if n is not None and not 1 <= n <= MAX_VEHICLES:
+            raise GraphError(f"graph.n must be between 1 and {MAX_VEHICLES} "
+                             f"(limits.MAX_VEHICLES), got {shown(n)}")
         return Digraph.from_edges(edges, n=n)
     if given[0] == "adjacency":
         return Digraph.from_adjacency(document["adjacency"])

@@ -7,6 +7,7 @@ directory and leaves the target as it was.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import tempfile
@@ -59,7 +60,9 @@ def atomic_directory(target: str | Path, force: bool = False) -> Iterator[Path]:
     Raises
     ------
     OutputExistsError
-        If ``target`` is a file, or a non-empty directory and not ``force``.
+        If ``target`` is a file, or a non-empty directory and not ``force``;
+        also at the end, if another run filled ``target`` meanwhile (the
+        final rename fails rather than replace it; nothing is left behind).
     OutputError
         If a parent of ``target`` cannot be created (a file is in the way, no
         permission).
@@ -78,37 +81,74 @@ def atomic_directory(target: str | Path, force: bool = False) -> Iterator[Path]:
     >>> sorted(p.name for p in out.iterdir())
     ['a.txt']
     """
-    out = Path(target)
+    shown = str(target)
+    # The absolute, normalised path: "." or "run/.." must name the directory itself, so that
+    # the temporary directory is created beside it, not inside it.
+    out = Path(os.path.abspath(target))
+    if out.parent == out:
+        raise OutputError(f"--out {shown!r} is the root directory; choose a directory below it")
     if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"--out {str(out)!r} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise OutputExistsError(f"--out {str(out)!r} is not empty; use --force to replace it")
+        raise OutputExistsError(f"--out {shown!r} exists and is not a directory")
+    try:
+        if out.is_dir() and any(out.iterdir()) and not force:
+            raise OutputExistsError(f"--out {shown!r} is not empty; use --force to replace it")
+    except OSError as exc:
+        if isinstance(exc, OutputError):
+            raise
+        raise OutputError(f"--out {shown!r} cannot be read: {exc.strerror or exc}") from None
     created = _missing_parents(out)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     except OSError as exc:
         _remove_empty(created)
-        raise OutputError(f"--out {str(out)!r} cannot be created: {exc.strerror or exc}") \
+        raise OutputError(f"--out {shown!r} cannot be created: {exc.strerror or exc}") \
             from None
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())
+        _move_into_place(tmp, out, shown, force)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         _remove_empty(created)
         raise
+
+
+def _move_into_place(tmp: Path, out: Path, shown: str, force: bool) -> None:
+    """Rename ``tmp`` to ``out``; without ``force``, fail if ``out`` was filled meanwhile.
+
+    Without ``force`` a single ``rename`` does it: it replaces a missing or empty
+    directory and fails, atomically, on a non-empty one (another run that
+    finished first), so two runs on the same ``out`` never replace each other.
+    """
+    if not force:
+        try:
+            os.rename(tmp, out)
+        except OSError as exc:
+            if exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
+                raise OutputExistsError(
+                    f"--out {shown!r} was written by another run meanwhile; use --force to "
+                    "replace it") from None
+            if exc.errno == errno.ENOTDIR:
+                raise OutputExistsError(f"--out {shown!r} exists and is not a directory") \
+                    from None
+            raise OutputError(f"--out {shown!r} cannot be written: {exc.strerror or exc}") \
+                from None
+        return
     old = None
-    if out.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-        os.replace(out, old / out.name)
     try:
-        os.replace(tmp, out)
-    except OSError:
-        if old is not None:
-            os.replace(old / out.name, out)
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+            os.replace(out, old / out.name)
+        try:
+            os.replace(tmp, out)
+        except OSError:
+            if old is not None:
+                os.replace(old / out.name, out)
+            raise
+    except OSError as exc:
+        raise OutputError(f"--out {shown!r} cannot be replaced: {exc.strerror or exc}") \
+            from None
     finally:
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)

@@ -30,6 +30,15 @@ range raise :class:`~cpfkit.errors.ScenarioError` naming the key)::
     dt = 0.01              # > 0 [s]
     duration = 200.0       # > 0 [s], a whole number of steps dt
 
+Bounds (:mod:`cpfkit.limits`; chosen so that the float32 C package neither overflows nor
+underflows): gains k1..k4, eps0, a, b, delta in ``GAIN_RANGE`` = [1e-6, 1e6]; positions x, y,
+abscissae s, centres and points ``|.| <= MAX_LENGTH`` = 1e6 m; a circle's radius in
+``RADIUS_RANGE`` = [1e-6, 1e6] m; psi, heading and start_angle ``|.| <= MAX_ANGLE`` = 1e3 rad;
+leader.speed in ``SPEED_RANGE`` = [1e-6, 1e3] and ``|v| <= 1e3``; ``|r| <= MAX_RATE`` = 1e3
+rad/s; dt and duration in ``TIME_RANGE`` = [1e-6, 1e8] s; at most ``MAX_VEHICLES`` = 100000
+robots; numbers of at most ``MAX_DIGITS`` = 1000 digits with a decimal exponent within
+``MAX_DECIMAL_EXPONENT`` = 400; a file of at most ``MAX_INPUT_BYTES`` = 16 MiB of UTF-8.
+
 ``direction`` (default ``"ccw"``) and ``start_angle`` (default 0) of a circle,
 and ``r``, ``s`` (default 0) of ``initial`` are optional; everything else is
 required. The built-in :func:`default_scenario` reproduces Section IV.
@@ -52,11 +61,23 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from cpfkit._validate import finite_real, positive_finite
+from cpfkit._input import read_input_text
+from cpfkit._validate import exact_number, finite_real, in_range, positive_finite, shorten, shown
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.errors import CpfkitError, ScenarioError
 from cpfkit.graph.digraph import Digraph
-from cpfkit.limits import MAX_STEPS
+from cpfkit.limits import (
+    GAIN_RANGE,
+    MAX_ANGLE,
+    MAX_DIGITS,
+    MAX_LENGTH,
+    MAX_RATE,
+    MAX_STEPS,
+    MAX_VEHICLES,
+    RADIUS_RANGE,
+    SPEED_RANGE,
+    TIME_RANGE,
+)
 from cpfkit.symbolic.control_law import (
     SIGMA_KINDS,
     PathFollowingLaw,
@@ -77,6 +98,10 @@ STEP_COUNT_RTOL = 1e-9
 DEFAULT_SCENARIO = "paper_section4.toml"
 _STATE_KEYS = STATE_NAMES
 _OPTIONAL_STATE = {"r": 0.0, "s": 0.0}
+#: Bound on |value| of each initial state in a scenario file, and its name in cpfkit.limits.
+_STATE_BOUNDS = {"x": (MAX_LENGTH, "MAX_LENGTH"), "y": (MAX_LENGTH, "MAX_LENGTH"),
+                 "psi": (MAX_ANGLE, "MAX_ANGLE"), "v": (SPEED_RANGE[1], "SPEED_RANGE"),
+                 "r": (MAX_RATE, "MAX_RATE"), "s": (MAX_LENGTH, "MAX_LENGTH")}
 #: Scenario attribute -> its key in scenario files (the name in error messages).
 _FIELD_NAMES = {"leader_speed": "leader.speed", "dt": "simulation.dt",
                 "duration": "simulation.duration"}
@@ -294,7 +319,7 @@ def _table(name: str, value: object, allowed: tuple[str, ...],
     prefix = f"{name}." if name else ""
     unknown = sorted(set(value) - set(allowed))
     if unknown:
-        raise ScenarioError(f"{prefix}{unknown[0]} is not a known key (allowed: "
+        raise ScenarioError(f"{prefix}{shorten(str(unknown[0]))} is not a known key (allowed: "
                             f"{', '.join(allowed)})")
     for key in required:
         if key not in value:
@@ -307,29 +332,42 @@ def _exact(name: str, value: object) -> int | float | Decimal:
     if isinstance(value, bool) or not isinstance(value, (int, float, Decimal)):
         raise ScenarioError(f"{name} must be a number, got {_shown(value)}")
     if isinstance(value, Decimal) and not value.is_finite():
-        raise ScenarioError(f"{name} must be finite, got {float(value)!r}")
+        raise ScenarioError(f"{name} must be finite, got "
+                            f"{'nan' if value.is_nan() else repr(float(value))}")
     return value
 
 
 def _number(name: str, value: object) -> float:
-    return finite_real(name, float(_exact(name, value)), ScenarioError)
+    exact = _exact(name, value)
+    if isinstance(exact, Decimal):
+        exact_number(name, exact, ScenarioError)  # bounds its digits and exponent
+        return finite_real(name, float(exact), ScenarioError)
+    return finite_real(name, exact, ScenarioError)
+
+
+def _bounded(name: str, value: object, bounds: tuple[float, float], limit: str) -> float:
+    """A number of the file within ``bounds`` (``limit``: its name in :mod:`cpfkit.limits`)."""
+    number = _number(name, value)
+    if bounds[0] > 0 and not number > 0:
+        raise ScenarioError(f"{name} must be > 0, got {_shown(value)}")
+    return float(in_range(name, number, bounds, f"limits.{limit}", ScenarioError,
+                          shown_as=value))
+
+
+def _magnitude(name: str, value: object, bound: float, limit: str) -> float:
+    return _bounded(name, value, (-bound, bound), limit)
 
 
 def _shown(value: object) -> str:
     """``value`` as written in the file: decimals without the ``Decimal(...)`` wrapper."""
-    if isinstance(value, Decimal):
-        return str(value)
-    if isinstance(value, list):
-        return "[" + ", ".join(_shown(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k!r}: {_shown(v)}" for k, v in value.items()) + "}"
-    return repr(value)
+    return shown(value)
 
 
 def _pair(name: str, value: object) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
         raise ScenarioError(f"{name} must be a pair [x, y], got {_shown(value)}")
-    return (_number(f"{name}[0]", value[0]), _number(f"{name}[1]", value[1]))
+    return (_magnitude(f"{name}[0]", value[0], MAX_LENGTH, "MAX_LENGTH"),
+            _magnitude(f"{name}[1]", value[1], MAX_LENGTH, "MAX_LENGTH"))
 
 
 def _path(name: str, value: object) -> Line | Circle:
@@ -342,18 +380,21 @@ def _path(name: str, value: object) -> Line | Circle:
                    ("center", "radius"))
         direction = t.get("direction", "ccw")
         if direction not in ("ccw", "cw"):
-            raise ScenarioError(f"{name}.direction must be \"ccw\" or \"cw\", got {direction!r}")
+            raise ScenarioError(f"{name}.direction must be \"ccw\" or \"cw\", "
+                                f"got {_shown(direction)}")
         radius = _number(f"{name}.radius", t["radius"])
         if not radius > 0:
             raise ScenarioError(f"{name}.radius must be > 0, got {_shown(t['radius'])}")
+        radius = _bounded(f"{name}.radius", t["radius"], RADIUS_RANGE, "RADIUS_RANGE")
         return Circle(center=_pair(f"{name}.center", t["center"]), radius=radius,
                       direction=direction,
-                      start_angle=_number(f"{name}.start_angle", t.get("start_angle", 0.0)))
+                      start_angle=_magnitude(f"{name}.start_angle", t.get("start_angle", 0.0),
+                                             MAX_ANGLE, "MAX_ANGLE"))
     if kind == "line":
         t = _table(name, value, ("type", "point", "heading"), ("point", "heading"))
         return Line(point=_pair(f"{name}.point", t["point"]),
-                    heading=_number(f"{name}.heading", t["heading"]))
-    raise ScenarioError(f"{name}.type must be \"circle\" or \"line\", got {kind!r}")
+                    heading=_magnitude(f"{name}.heading", t["heading"], MAX_ANGLE, "MAX_ANGLE"))
+    raise ScenarioError(f"{name}.type must be \"circle\" or \"line\", got {_shown(kind)}")
 
 
 def _robot(k: int, value: object) -> Robot:
@@ -361,7 +402,8 @@ def _robot(k: int, value: object) -> Robot:
     t = _table(name, value, ("path", "initial"), ("path", "initial"))
     init = _table(f"{name}.initial", t["initial"], _STATE_KEYS,
                   tuple(s for s in _STATE_KEYS if s not in _OPTIONAL_STATE))
-    state = {s: _number(f"{name}.initial.{s}", init.get(s, _OPTIONAL_STATE.get(s)))
+    state = {s: _magnitude(f"{name}.initial.{s}", init.get(s, _OPTIONAL_STATE.get(s)),
+                           *_STATE_BOUNDS[s])
              for s in _STATE_KEYS}
     return Robot(_path(f"{name}.path", t["path"]), **state)
 
@@ -393,6 +435,9 @@ def _law(gains: dict[str, Any]) -> PathFollowingLaw:
         raise ScenarioError(f"gains.delta is allowed only with gains.sigma = 'smooth' "
                             f"(gains.sigma is {sigma!r}, {given}), got delta = "
                             f"{_shown(gains['delta'])}")
+    if delta > 0:  # delta <= 0 is reported by the law, with its rule
+        in_range("gains.delta", delta, GAIN_RANGE, "limits.GAIN_RANGE", ScenarioError,
+                 shown_as=gains["delta"])
     return path_following_law(sigma, delta)
 
 
@@ -425,20 +470,30 @@ robots, simulation)
     if not isinstance(robots_in, list) or not robots_in:
         raise ScenarioError(f"robots must be a non-empty array of tables [[robots]], "
                             f"got {_shown(robots_in)}")
+    if len(robots_in) > MAX_VEHICLES:
+        raise ScenarioError(f"robots must list at most {MAX_VEHICLES} robots "
+                            f"(limits.MAX_VEHICLES), got {len(robots_in)}")
     robots = tuple(_robot(k, r) for k, r in enumerate(robots_in))
     sim = _table("simulation", doc["simulation"], ("dt", "duration"), ("dt", "duration"))
     try:
-        gains = Gains(**{k: float(v) for k, v in numbers.items() if k not in ("a", "b")})
+        gains = Gains(**{k: _bounded(f"gains.{k}", v, GAIN_RANGE, "GAIN_RANGE")
+                         for k, v in numbers.items() if k not in ("a", "b")})
         # a and b stay as written (0.1 is 1/10), as in `cpfkit eigen -a 2 -b 0.1`.
         coordination = CoordinationGains(numbers.get("a", 2), numbers.get("b", 1))
+        for key in ("a", "b"):
+            in_range(f"gains.{key}", getattr(coordination, f"{key}_exact"), GAIN_RANGE,
+                     "limits.GAIN_RANGE", ScenarioError, shown_as=numbers.get(key))
         law = _law(gains_in)
         law.check_gains(gains)
     except CpfkitError as exc:
         raise ScenarioError(str(exc)) from None
-    return Scenario(leader_speed=_number("leader.speed", leader["speed"]), gains=gains,
+    return Scenario(leader_speed=_bounded("leader.speed", leader["speed"], SPEED_RANGE,
+                                          "SPEED_RANGE"), gains=gains,
                     coordination=coordination, graph=_graph(doc["graph"], len(robots)),
-                    robots=robots, dt=_number("simulation.dt", sim["dt"]),
-                    duration=_number("simulation.duration", sim["duration"]), name=name,
+                    robots=robots,
+                    dt=_bounded("simulation.dt", sim["dt"], TIME_RANGE, "TIME_RANGE"),
+                    duration=_bounded("simulation.duration", sim["duration"], TIME_RANGE,
+                                      "TIME_RANGE"), name=name,
                     law=law)
 
 
@@ -454,7 +509,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         return default_scenario()
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = read_input_text(p, "scenario", ScenarioError)
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario {str(p)!r}: {exc.strerror}") from None
     return _parse_text(text, str(p))
@@ -465,6 +520,12 @@ def _parse_text(text: str, name: str) -> Scenario:
         data = tomllib.loads(text, parse_float=Decimal)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario {name!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"scenario {name!r} is not valid TOML: nested too deeply") from None
+    except ValueError as exc:  # an integer beyond Python's 4300-digit str limit
+        raise ScenarioError(f"scenario {name!r} has a number that cannot be read (at most "
+                            f"{MAX_DIGITS} digits, limits.MAX_DIGITS): "
+                            f"{str(exc).split(';')[0]}") from None
     return parse_scenario(data, name=name)
 
 
