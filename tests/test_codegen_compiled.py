@@ -286,10 +286,13 @@ def test_fleet_check_rejects_bad_neighbours(lib_double):
     paths = (lib_double.Path * 2)()
     start = (ctypes.c_int * 3)(0, 1, 2)
     nbr = (ctypes.c_int * 2)(1, 2)  # 2 is out of range for n = 2
-    fleet = lib_double.Fleet(2, paths, start, nbr, lib_double.Gains(), lib_double.Leader())
+    gains = lib_double.Gains(1.0, 0.8, 1.0, 2.0, 0.5, 2.0, 1.0)
+    fleet = lib_double.Fleet(2, paths, start, nbr, gains, lib_double.Leader())
     assert lib_double.lib.cpf_fleet_check(ctypes.byref(fleet)) == 1
     nbr[1] = 0
     assert lib_double.lib.cpf_fleet_check(ctypes.byref(fleet)) == 0
+    fleet.gains.k2 = 1.5  # outside 0 < k2 <= 1
+    assert lib_double.lib.cpf_fleet_check(ctypes.byref(fleet)) == 1
     xs = (ctypes.c_double * 2)(1.0, 4.0)
     assert lib_double.lib.cpf_laplacian_row(3.0, xs, 2) == pytest.approx(1.0)
 
@@ -299,3 +302,25 @@ def test_null_pointer_is_an_error(lib_double):
     by = ctypes.byref
     assert lib_double.lib.cpf_controller(by(st), by(pa), by(ga), by(le), 0.0, None, None) == 1
     assert ca.__version__ in lib_double.lib.cpf_version().decode()
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("k2", 1.5), ("k2", 0.0), ("k1", 0.0), ("eps0", -0.5), ("b", float("nan")),
+    ("k4", float("inf")),
+])
+def test_gains_outside_the_domain_are_refused_and_nothing_is_written(lib_double, field, value):
+    """Outside the domain the law would take square roots of negative numbers (NaN)."""
+    by = ctypes.byref
+    st = lib_double.State(0.0, -1.0, 0.2, 1.0, 0.0, 0.0)
+    pa = lib_double.Path(0.0, 0.0, 0.0, 0.0, 1.0)
+    good = dict(k1=1.0, k2=0.8, k3=1.0, k4=2.0, eps0=0.5, a=2.0, b=1.0)
+    ctrl, rate = lib_double.Control(7.0, 7.0, 7.0), lib_double.State()
+    le = lib_double.Leader(0.1, 0.0)
+    assert lib_double.lib.cpf_controller(by(st), by(pa), by(lib_double.Gains(**good)), by(le),
+                                         0.0, by(ctrl), None) == 0
+    bad = lib_double.Gains(**{**good, field: value})
+    ctrl = lib_double.Control(7.0, 7.0, 7.0)
+    assert lib_double.lib.cpf_controller(by(st), by(pa), by(bad), by(le), 0.0, by(ctrl),
+                                         None) == 1
+    assert (ctrl.F, ctrl.N, ctrl.s_dot) == (7.0, 7.0, 7.0)
+    assert lib_double.lib.cpf_rhs(by(st), by(pa), by(bad), by(le), 0.0, by(rate)) == 1

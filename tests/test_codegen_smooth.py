@@ -263,3 +263,17 @@ def test_smooth_example_main_equals_the_c_backend(tmp_path, build_cache):
     data = np.loadtxt(tmp_path / "pkg" / "out.csv", delimiter=",", skiprows=1)
     result = simulate(scenario, backend="c", cache=build_cache)
     np.testing.assert_array_equal(data, result.table()[1])
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_the_c_refuses_an_eps0_at_or_below_the_baked_delta(libs, precision):
+    """delta is baked in at codegen, eps0 is a runtime gain: 0 < delta < eps0 is checked in C."""
+    lib = libs[precision]
+    by = ctypes.byref
+    st, pa = lib.State(0.0, -1.0, 0.2, 1.0, 0.0, 0.0), lib.Path(0, 0, 0, 0, 1)
+    le = lib.Leader(0.1, 0)
+    ctrl = lib.Control()
+    assert SMOOTH.width == 0.05
+    for eps0, rc in ((0.5, 0), (0.05, 1), (0.01, 1)):
+        gains = lib.Gains(1.0, 1.0, 1.0, 2.0, eps0, 2.0, 1.0)
+        assert lib.lib.cpf_controller(by(st), by(pa), by(gains), by(le), 0.0, by(ctrl), None) == rc

@@ -6,6 +6,7 @@
  * over the fleet, stage by stage, so that every robot sees the xi of its
  * neighbours at the same stage (true RK4 of the coupled ODE).
  */
+#include <math.h>
 #include <stddef.h>
 
 #include "cpf.h"
@@ -46,6 +47,22 @@ static void cpf_pack_leader(const cpf_leader *l, casadi_real *out) {
   out[0] = l->v_L; out[1] = l->v_L_dot;
 }
 
+/* Whether gains lie in the law's domain: all finite, k1, k3, k4, eps0, a, b > 0 and
+ * 0 < k2 <= 1 (Proposition 1), and 0 < delta < eps0 for the smooth sigma. Outside it
+ * the law takes square roots of negative numbers, so the calls refuse such gains. */
+static int cpf_gains_valid(const cpf_gains *g) {
+  const cpf_real pos[6] = {g->k1, g->k3, g->k4, g->eps0, g->a, g->b};
+  int k;
+  for (k = 0; k < 6; ++k) {
+    if (!(isfinite(pos[k]) && pos[k] > 0)) return 0;
+  }
+  if (!(g->k2 > 0 && g->k2 <= 1)) return 0;
+#ifdef CPF_SIGMA_SMOOTH
+  if (!((cpf_real)CPF_SIGMA_DELTA < g->eps0)) return 0;
+#endif
+  return 1;
+}
+
 /* Evaluate generated function fn at (state, path, gains, leader, lxi[, h]). */
 static int cpf_call(cpf_gen_fn fn, const cpf_state *state, const cpf_path *path,
                     const cpf_gains *gains, const cpf_leader *leader, cpf_real lxi,
@@ -75,6 +92,7 @@ int cpf_controller(const cpf_state *state, const cpf_path *path, const cpf_gains
   casadi_real u[3], d[5];
   int rc;
   if (!state || !path || !gains || !leader || !control) return CPF_EARG;
+  if (!cpf_gains_valid(gains)) return CPF_EARG;
   rc = cpf_call(cpf_gen_controller, state, path, gains, leader, lxi, NULL, u, d);
   control->F = u[0]; control->N = u[1]; control->s_dot = u[2];
   if (diagnostics) {
@@ -89,6 +107,7 @@ int cpf_rhs(const cpf_state *state, const cpf_path *path, const cpf_gains *gains
   casadi_real out[6];
   int rc;
   if (!state || !path || !gains || !leader || !rate) return CPF_EARG;
+  if (!cpf_gains_valid(gains)) return CPF_EARG;
   rc = cpf_call(cpf_gen_rhs, state, path, gains, leader, lxi, NULL, out, NULL);
   cpf_unpack_state(out, rate);
   return rc;
@@ -99,6 +118,7 @@ int cpf_rk4_step(const cpf_state *state, const cpf_path *path, const cpf_gains *
   casadi_real out[6];
   int rc;
   if (!state || !path || !gains || !leader || !next) return CPF_EARG;
+  if (!cpf_gains_valid(gains)) return CPF_EARG;
   rc = cpf_call(cpf_gen_rk4, state, path, gains, leader, lxi, &h, out, NULL);
   cpf_unpack_state(out, next);
   return rc;
@@ -141,6 +161,7 @@ int cpf_fleet_check(const cpf_fleet *fleet) {
   int i, e;
   if (!fleet || fleet->n < 0) return CPF_EARG;
   if (fleet->n == 0) return CPF_OK;
+  if (!cpf_gains_valid(&fleet->gains)) return CPF_EARG;
   if (!fleet->paths || !fleet->nbr_start || fleet->nbr_start[0] != 0) return CPF_EARG;
   for (i = 0; i < fleet->n; ++i) {
     if (fleet->nbr_start[i + 1] < fleet->nbr_start[i]) return CPF_EARG;

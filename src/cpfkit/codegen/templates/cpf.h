@@ -18,6 +18,9 @@
  *     lxi = (L xi)_i = sum over j in J_i of (xi_i - xi_j).
  *
  * Return codes: CPF_OK, or CPF_EARG for an invalid argument (see each function).
+ * Gains are in the law's domain when they are finite, k1, k3, k4, eps0, a, b > 0,
+ * 0 < k2 <= 1 and, for the smooth sigma (CPF_SIGMA_SMOOTH), CPF_SIGMA_DELTA < eps0;
+ * the functions that take gains return CPF_EARG, and write no output, outside it.
  */
 #ifndef CPF_H
 #define CPF_H
@@ -86,7 +89,8 @@ const char *cpf_version(void);
 
 /**
  * Controller of one robot. lxi is (L xi)_i, see cpf_laplacian_row().
- * diagnostics may be NULL. Returns CPF_OK, or CPF_EARG if a pointer is NULL.
+ * diagnostics may be NULL. Returns CPF_OK, or CPF_EARG if a pointer is NULL or the
+ * gains are outside the law's domain (see above).
  */
 int cpf_controller(const cpf_state *state, const cpf_path *path, const cpf_gains *gains,
                    const cpf_leader *leader, cpf_real lxi, cpf_control *control,
@@ -109,7 +113,10 @@ cpf_real cpf_xi(const cpf_state *state, const cpf_path *path);
 /** lxi = (L xi)_i = sum over the `count` received xi_j of (xi_i - xi_j). */
 cpf_real cpf_laplacian_row(cpf_real xi_i, const cpf_real *xi_neighbours, int count);
 
-/** CPF_OK if the fleet is well formed (n >= 0, non-NULL arrays, indices in range). */
+/**
+ * CPF_OK if the fleet is well formed (n >= 0, non-NULL arrays, indices in range,
+ * gains in the law's domain).
+ */
 int cpf_fleet_check(const cpf_fleet *fleet);
 
 /**
