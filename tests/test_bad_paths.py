@@ -166,6 +166,27 @@ def test_a_run_that_finished_first_is_not_replaced(tmp_path, capsys, monkeypatch
     assert _tree(tmp_path) == {"out": None, "out/other.txt": b"the other run"}
 
 
+def test_two_real_processes_on_one_out_one_wins_and_the_other_says_so(tmp_path, build_cache):
+    """Two `cpfkit simulate` processes started together on one --out, without --force."""
+    out = tmp_path / "out"
+    env = {**os.environ, "CPFKIT_CACHE_DIR": str(build_cache)}
+    argv = [sys.executable, "-m", "cpfkit", "simulate", "--duration", "2", "--out", str(out)]
+    procs = [subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    for p in procs:
+        p.stdout.close()
+        p.stderr.close()
+    codes = sorted(code for code, _ in results)
+    assert codes == [0, 2], results
+    (loser,) = [err for code, err in results if code == 2]
+    assert "Traceback" not in loser and len(loser.strip().splitlines()) == 1
+    assert str(out) in loser and "--force" in loser
+    # the winner's output is whole, and nothing else is left beside it
+    assert sorted(q.name for q in out.iterdir()) == ["summary.json", "trajectory.csv"]
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["out"]
+
+
 def test_atomic_directory_refuses_a_target_filled_meanwhile(tmp_path):
     out = tmp_path / "out"
     with pytest.raises(OutputExistsError, match="another run"):
