@@ -11,21 +11,17 @@ from cpfkit.errors import GainsError
 __all__ = ["CoordinationGains"]
 
 
-def _show(value: object) -> str:
-    return shown(value)
-
-
 def _positive_exact(name: str, value: object) -> Fraction:
     exact = exact_number(name, value, GainsError)
     if exact <= 0:
-        raise GainsError(f"{name} must be > 0, got {_show(value)}")
+        raise GainsError(f"{name} must be > 0, got {shown(value)}")
     try:
         positive_finite(name, float(exact), GainsError)
     except OverflowError:
-        raise GainsError(f"{name} must be finite in float64, got {_show(value)}") from None
+        raise GainsError(f"{name} must be finite in float64, got {shown(value)}") from None
     except GainsError:
         raise GainsError(f"{name} must be > 0 and representable in float64, "
-                         f"got {_show(value)}") from None
+                         f"got {shown(value)}") from None
     return exact
 
 

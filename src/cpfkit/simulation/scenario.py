@@ -315,7 +315,7 @@ class Scenario:
 def _table(name: str, value: object, allowed: tuple[str, ...],
            required: tuple[str, ...] = ()) -> dict[str, Any]:
     if not isinstance(value, dict):
-        raise ScenarioError(f"{name or 'scenario'} must be a table, got {_shown(value)}")
+        raise ScenarioError(f"{name or 'scenario'} must be a table, got {shown(value)}")
     prefix = f"{name}." if name else ""
     unknown = sorted(set(value) - set(allowed))
     if unknown:
@@ -330,7 +330,7 @@ def _table(name: str, value: object, allowed: tuple[str, ...],
 def _exact(name: str, value: object) -> int | float | Decimal:
     """A number of a scenario file as written (TOML decimals are read as Decimal)."""
     if isinstance(value, bool) or not isinstance(value, (int, float, Decimal)):
-        raise ScenarioError(f"{name} must be a number, got {_shown(value)}")
+        raise ScenarioError(f"{name} must be a number, got {shown(value)}")
     if isinstance(value, Decimal) and not value.is_finite():
         raise ScenarioError(f"{name} must be finite, got "
                             f"{'nan' if value.is_nan() else repr(float(value))}")
@@ -349,7 +349,7 @@ def _bounded(name: str, value: object, bounds: tuple[float, float], limit: str) 
     """A number of the file within ``bounds`` (``limit``: its name in :mod:`cpfkit.limits`)."""
     number = _number(name, value)
     if bounds[0] > 0 and not number > 0:
-        raise ScenarioError(f"{name} must be > 0, got {_shown(value)}")
+        raise ScenarioError(f"{name} must be > 0, got {shown(value)}")
     return float(in_range(name, number, bounds, f"limits.{limit}", ScenarioError,
                           shown_as=value))
 
@@ -358,14 +358,9 @@ def _magnitude(name: str, value: object, bound: float, limit: str) -> float:
     return _bounded(name, value, (-bound, bound), limit)
 
 
-def _shown(value: object) -> str:
-    """``value`` as written in the file: decimals without the ``Decimal(...)`` wrapper."""
-    return shown(value)
-
-
 def _pair(name: str, value: object) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
-        raise ScenarioError(f"{name} must be a pair [x, y], got {_shown(value)}")
+        raise ScenarioError(f"{name} must be a pair [x, y], got {shown(value)}")
     return (_magnitude(f"{name}[0]", value[0], MAX_LENGTH, "MAX_LENGTH"),
             _magnitude(f"{name}[1]", value[1], MAX_LENGTH, "MAX_LENGTH"))
 
@@ -373,7 +368,7 @@ def _pair(name: str, value: object) -> tuple[float, float]:
 def _path(name: str, value: object) -> Line | Circle:
     if not isinstance(value, dict) or "type" not in value:
         raise ScenarioError(f"{name}.type is required (\"circle\" or \"line\"), "
-                            f"got {_shown(value)}")
+                            f"got {shown(value)}")
     kind = value["type"]
     if kind == "circle":
         t = _table(name, value, ("type", "center", "radius", "direction", "start_angle"),
@@ -381,10 +376,10 @@ def _path(name: str, value: object) -> Line | Circle:
         direction = t.get("direction", "ccw")
         if direction not in ("ccw", "cw"):
             raise ScenarioError(f"{name}.direction must be \"ccw\" or \"cw\", "
-                                f"got {_shown(direction)}")
+                                f"got {shown(direction)}")
         radius = _number(f"{name}.radius", t["radius"])
         if not radius > 0:
-            raise ScenarioError(f"{name}.radius must be > 0, got {_shown(t['radius'])}")
+            raise ScenarioError(f"{name}.radius must be > 0, got {shown(t['radius'])}")
         radius = _bounded(f"{name}.radius", t["radius"], RADIUS_RANGE, "RADIUS_RANGE")
         return Circle(center=_pair(f"{name}.center", t["center"]), radius=radius,
                       direction=direction,
@@ -394,7 +389,7 @@ def _path(name: str, value: object) -> Line | Circle:
         t = _table(name, value, ("type", "point", "heading"), ("point", "heading"))
         return Line(point=_pair(f"{name}.point", t["point"]),
                     heading=_magnitude(f"{name}.heading", t["heading"], MAX_ANGLE, "MAX_ANGLE"))
-    raise ScenarioError(f"{name}.type must be \"circle\" or \"line\", got {_shown(kind)}")
+    raise ScenarioError(f"{name}.type must be \"circle\" or \"line\", got {shown(kind)}")
 
 
 def _robot(k: int, value: object) -> Robot:
@@ -412,12 +407,12 @@ def _graph(value: object, n: int) -> Digraph:
     t = _table("graph", value, ("edges",), ("edges",))
     edges = t["edges"]
     if not isinstance(edges, list):
-        raise ScenarioError(f"graph.edges must be a list of pairs [i, j], got {_shown(edges)}")
+        raise ScenarioError(f"graph.edges must be a list of pairs [i, j], got {shown(edges)}")
     for k, e in enumerate(edges):
         if not isinstance(e, list) or len(e) != 2 \
                 or any(isinstance(x, bool) or not isinstance(x, int) for x in e):
             raise ScenarioError(f"graph.edges[{k}] must be a pair of integer labels [i, j], "
-                                f"got {_shown(e)}")
+                                f"got {shown(e)}")
     return Digraph.from_edges(edges, n=n)
 
 
@@ -426,7 +421,7 @@ def _law(gains: dict[str, Any]) -> PathFollowingLaw:
     sigma = gains.get("sigma", "paper")
     if not isinstance(sigma, str) or sigma not in SIGMA_KINDS:
         raise ScenarioError(f"gains.sigma must be one of "
-                            f"{', '.join(f'{k!r}' for k in SIGMA_KINDS)}, got {_shown(sigma)}")
+                            f"{', '.join(f'{k!r}' for k in SIGMA_KINDS)}, got {shown(sigma)}")
     if "delta" not in gains:
         return path_following_law(sigma)
     delta = _number("gains.delta", gains["delta"])
@@ -434,7 +429,7 @@ def _law(gains: dict[str, Any]) -> PathFollowingLaw:
         given = "given" if "sigma" in gains else "the default"
         raise ScenarioError(f"gains.delta is allowed only with gains.sigma = 'smooth' "
                             f"(gains.sigma is {sigma!r}, {given}), got delta = "
-                            f"{_shown(gains['delta'])}")
+                            f"{shown(gains['delta'])}")
     if delta > 0:  # delta <= 0 is reported by the law, with its rule
         in_range("gains.delta", delta, GAIN_RANGE, "limits.GAIN_RANGE", ScenarioError,
                  shown_as=gains["delta"])
@@ -469,7 +464,7 @@ robots, simulation)
     robots_in = doc["robots"]
     if not isinstance(robots_in, list) or not robots_in:
         raise ScenarioError(f"robots must be a non-empty array of tables [[robots]], "
-                            f"got {_shown(robots_in)}")
+                            f"got {shown(robots_in)}")
     if len(robots_in) > MAX_VEHICLES:
         raise ScenarioError(f"robots must list at most {MAX_VEHICLES} robots "
                             f"(limits.MAX_VEHICLES), got {len(robots_in)}")
