@@ -205,13 +205,56 @@ def _write(path: Path, content: str | bytes) -> Path:
     return path
 
 
-@pytest.mark.parametrize("command", ["simulate", "run"])
+#: The arguments each command needs besides --scenario and --out.
+COMMAND_ARGS = {"simulate": [], "run": [], "montecarlo": ["--runs", "2", "--seed", "0"]}
+
+
+@pytest.mark.parametrize("command", list(COMMAND_ARGS))
 @pytest.mark.parametrize(("content", "fragments"), list(SCENARIO_CASES.values()),
                          ids=list(SCENARIO_CASES))
 def test_bad_scenario(tmp_path, capsys, command, content, fragments):
     path = _write(tmp_path / "bad.toml", content)
     out = tmp_path / "out"
-    _check(capsys, [command, "--scenario", str(path), "--out", str(out)], fragments, out)
+    _check(capsys, [command, "--scenario", str(path), "--out", str(out),
+                    *COMMAND_ARGS[command]], fragments, out)
+
+
+#: A [montecarlo] table (appended to the scenario) -> fragments of the message.
+MONTECARLO_CASES = {
+    "mc-distance-huge": ("distance = 1e300", ["montecarlo.distance", "limits.MAX_LENGTH",
+                                              "1e+300"]),
+    "mc-distance-401-digits": (f"distance = {DIGITS_401}", ["montecarlo.distance",
+                                                           "(401 digits)"]),
+    "mc-speed-exponent": ("speed = [0.1, 1e999999999]", ["montecarlo.speed[1]",
+                                                          "decimal exponent"]),
+    "mc-speed-not-pair": ("speed = [0.1]", ["montecarlo.speed", "range [lo, hi]"]),
+    "mc-speed-reversed": ("speed = [0.5, 0.1]", ["montecarlo.speed", "lo <= hi"]),
+    "mc-yaw-rate-huge": ("yaw_rate = [-1e9, 1]", ["montecarlo.yaw_rate[0]", "limits.MAX_RATE"]),
+    "mc-abscissa-string": ("abscissa = ['a', 'b']", ["montecarlo.abscissa[0]",
+                                                      "must be a number", "'a'"]),
+    "mc-link-drop-negative": ("link_drop = -0.5", ["montecarlo.link_drop", "[0, 1]", "-0.5"]),
+    "mc-tolerance-inf": ("tolerance = inf", ["montecarlo.tolerance", "finite"]),
+    "mc-hold-too-long": ("hold = 300.0", ["montecarlo.hold", "simulation.duration", "300"]),
+    "mc-speed-sign-unknown": ("speed_sign = 'negative'", ["montecarlo.speed_sign",
+                                                          "'negative'"]),
+    "mc-early-stop-string": ("early_stop = 'yes'", ["montecarlo.early_stop", "boolean"]),
+    "mc-gains-k2-above-1": ("gains = { k2 = [0.5, 1.5] }", ["montecarlo.gains.k2[1]",
+                                                             "0 < k2 <= 1", "1.5"]),
+    "mc-gains-unknown": ("gains = { k9 = [1, 2] }", ["montecarlo.gains.k9",
+                                                      "not a known key"]),
+    "mc-gains-a-zero": ("gains = { a = [0, 2] }", ["montecarlo.gains.a[0]", "> 0"]),
+    "mc-unknown-key": ("runs = 10", ["montecarlo.runs", "not a known key"]),
+}
+
+
+@pytest.mark.parametrize("command", ["simulate", "montecarlo"])
+@pytest.mark.parametrize(("table", "fragments"), list(MONTECARLO_CASES.values()),
+                         ids=list(MONTECARLO_CASES))
+def test_bad_montecarlo_table(tmp_path, capsys, command, table, fragments):
+    path = _write(tmp_path / "bad.toml", f"{BASE}\n[montecarlo]\n{table}\n")
+    out = tmp_path / "out"
+    _check(capsys, [command, "--scenario", str(path), "--out", str(out),
+                    *COMMAND_ARGS[command]], fragments, out)
 
 
 @pytest.mark.parametrize(("suffix", "content", "fragments"), list(GRAPH_CASES.values()),

@@ -327,6 +327,16 @@ def _children(pid: int) -> list[int]:
     return [int(word) for word in text.split()]
 
 
+def _descendants(pid: int) -> list[int]:
+    """Every process below ``pid``, whichever of its threads started it."""
+    import psutil
+
+    try:
+        return [p.pid for p in psutil.Process(pid).children(recursive=True)]
+    except psutil.Error:
+        return []
+
+
 def _alive(pid: int) -> bool:
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
@@ -350,7 +360,7 @@ def _wait_until(condition, limit: float = 60.0) -> bool:
     (signal.SIGINT, EXIT_SIGINT, "interrupted (SIGINT)"),
     (signal.SIGTERM, EXIT_SIGTERM, "terminated (SIGTERM)"),
 ])
-@pytest.mark.parametrize("command", ["run", "simulate"])
+@pytest.mark.parametrize("command", ["run", "simulate", "montecarlo"])
 def test_a_signal_cleans_up_and_exits_with_its_code(tmp_path, build_cache, command, signum,
                                                     code, name):
     work = tmp_path / "work"
@@ -358,8 +368,11 @@ def test_a_signal_cleans_up_and_exits_with_its_code(tmp_path, build_cache, comma
     work.mkdir()
     tmpdir.mkdir()
     out = work / "out"
-    argv = (["run", "--jobs", "2", "--out", str(out)] if command == "run" else
-            ["simulate", "--backend", "casadi", "--duration", "2000", "--out", str(out)])
+    argv = {"run": ["run", "--jobs", "2", "--out", str(out)],
+            "simulate": ["simulate", "--backend", "casadi", "--duration", "2000", "--out",
+                         str(out)],
+            "montecarlo": ["montecarlo", "--runs", "100000", "--seed", "0", "--workers", "2",
+                           "--out", str(out)]}[command]
     env = {**os.environ, "CPFKIT_CACHE_DIR": str(build_cache), "TMPDIR": str(tmpdir)}
     process = subprocess.Popen([sys.executable, "-m", "cpfkit", *argv], env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -370,10 +383,15 @@ def test_a_signal_cleans_up_and_exits_with_its_code(tmp_path, build_cache, comma
                 started = process.stderr.readline()
                 assert started, "cpfkit run ended before the claims started"
             assert _wait_until(lambda: bool(_children(process.pid)))
+        elif command == "montecarlo":
+            assert process.stderr.readline().startswith("cpfkit montecarlo:")
+            # the two worker processes (started by the cluster's event-loop thread) are up
+            assert _wait_until(lambda: len(_descendants(process.pid)) >= 3)
+            assert _wait_until(lambda: bool(list(tmpdir.iterdir())))  # the workers' scratch
         else:
             assert process.stderr.read(1)  # the first progress line: the steps are running
             assert _wait_until(lambda: bool(list(work.iterdir())))
-        children = _children(process.pid)
+        children = _children(process.pid) + _descendants(process.pid)
         process.send_signal(signum)
         _, err = process.communicate(timeout=120)
     finally:

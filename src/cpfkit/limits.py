@@ -32,6 +32,7 @@ __all__ = [
     "MAX_LENGTH",
     "MAX_POINTS",
     "MAX_RATE",
+    "MAX_RUNS",
     "MAX_STEPS",
     "MAX_VEHICLES",
     "POLYNOMIAL_SHOWN_MAX",
@@ -122,6 +123,10 @@ MAX_STEPS = 100_000_000
 #: Steps per call into the integrator: progress is reported, and the states checked for inf/NaN,
 #: between chunks; 2000 steps keep a call short (well under a second for small fleets).
 CHUNK = 2000
+
+#: Most runs of one Monte Carlo campaign: the client holds every run's draws and record (about
+#: 2 KB each), so 10^6 runs need about 2 GB; a larger study is several campaigns (other seeds).
+MAX_RUNS = 1_000_000
 
 # --------------------------------------------------------------------------- figures
 #: Up to this many robots every robot has a legend entry: the colour cycle has 10 colours,

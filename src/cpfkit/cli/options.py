@@ -22,7 +22,8 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_DELTA", "MAX_JOBS", "MAX_SAMPLES", "MAX_SEED", "MAX_SIMULATION_BYTES",
            "MIN_SAMPLES", "REPORT_FORMATS", "SIGMA_KINDS", "SIMULATION_VALUES_PER_ROBOT",
            "ArgumentError", "add_force", "add_format", "add_law", "add_out", "add_scenario",
-           "check_jobs", "check_samples", "check_seed", "check_simulation_size", "law_of",
+           "check_jobs", "check_samples", "check_seed", "check_simulation_size", "check_workers",
+           "law_of",
            "scenario_of"]
 
 #: ``--sigma`` choices (:data:`cpfkit.symbolic.control_law.SIGMA_KINDS`).
@@ -79,6 +80,11 @@ def check_samples(value: int) -> int:
 def check_jobs(value: int | None) -> int | None:
     """``--jobs`` in ``[1, MAX_JOBS]`` (None: the default), else :class:`ArgumentError`."""
     return None if value is None else _integer("--jobs", value, 1, MAX_JOBS, "an integer ")
+
+
+def check_workers(value: int | None) -> int | None:
+    """``--workers`` in ``[1, MAX_JOBS]`` (None: the default), else :class:`ArgumentError`."""
+    return None if value is None else _integer("--workers", value, 1, MAX_JOBS, "an integer ")
 
 
 def check_simulation_size(steps: int, robots: int) -> None:

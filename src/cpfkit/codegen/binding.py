@@ -15,12 +15,13 @@ from cpfkit.symbolic.robot import (
     CONTROL_NAMES,
     DIAGNOSTIC_NAMES,
     LEADER_NAMES,
+    LYAPUNOV_NAMES,
     PATH_NAMES,
     ROBOT_GAIN_NAMES,
     STATE_NAMES,
 )
 
-__all__ = ["CLibrary", "load_library"]
+__all__ = ["CLibrary", "FleetSession", "load_library"]
 
 
 def _struct(name: str, fields: tuple[str, ...], real: Any) -> type[ctypes.Structure]:
@@ -75,31 +76,71 @@ class CLibrary:
             gains=self.Gains(*data.gains.tolist()), leader=self.Leader(*data.leader.tolist()))
         return fleet, [paths, start, index]
 
+    def session(self, data: FleetData) -> FleetSession:
+        """``data`` set up once in C structs, for many calls (see :class:`FleetSession`)."""
+        return FleetSession(self, data)
+
     def run(self, data: FleetData, states: np.ndarray, steps: int, out: np.ndarray) -> None:
         """Advance ``states`` (n, 6), in place, by ``steps``; states after each step to ``out``."""
-        fleet, keep = self.fleet(data)
-        work = (self.Work * max(data.n, 1))()
-        rc = self.lib.cpf_fleet_run(ctypes.byref(fleet), self.real(data.dt), steps,
-                                    _ptr(states, self.State), work, _ptr(out, self.State))
-        del keep
-        if rc != 0:
-            raise CodegenError(f"cpf_fleet_run returned {rc}")
+        self.session(data).run(states, steps, out)
 
     def outputs(self, data: FleetData, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Controls (count, n, 3) and diagnostics (count, n, 5) at fleet states (count, n, 6)."""
-        states = np.ascontiguousarray(states, dtype=self.dtype)
-        count = states.shape[0]
-        control = np.zeros((count, data.n, len(CONTROL_NAMES)), dtype=self.dtype)
-        diag = np.zeros((count, data.n, len(DIAGNOSTIC_NAMES)), dtype=self.dtype)
-        fleet, keep = self.fleet(data)
-        work = (self.Work * max(data.n, 1))()
-        rc = self.lib.cpf_fleet_outputs(ctypes.byref(fleet), count, _ptr(states, self.State),
-                                        work, _ptr(control, self.Control),
-                                        _ptr(diag, self.Diagnostics))
-        del keep
+        return self.session(data).outputs(states)
+
+    def lyapunov(self, data: FleetData, states: np.ndarray) -> np.ndarray:
+        """V (5) and V2 (count, n, 2) at fleet states (count, n, 6), by ``cpf_fleet_lyapunov``."""
+        return self.session(data).lyapunov(states)
+
+
+class FleetSession:
+    """A fleet in the C structs of a :class:`CLibrary`, built once for many calls.
+
+    A campaign calls the library a few hundred times per run (once per checked
+    chunk); building the ``cpf_fleet`` and its CSR arrays each time was a fifth of
+    a run's time.
+    """
+
+    def __init__(self, library: CLibrary, data: FleetData) -> None:
+        self.library = library
+        self.n = data.n
+        self.fleet, self._keep = library.fleet(data)
+        self.work = (library.Work * max(data.n, 1))()
+        self.dt = library.real(data.dt)
+
+    def _check(self, name: str, rc: int) -> None:
         if rc != 0:
-            raise CodegenError(f"cpf_fleet_outputs returned {rc}")
+            raise CodegenError(f"{name} returned {rc}")
+
+    def run(self, states: np.ndarray, steps: int, out: np.ndarray) -> None:
+        """Advance ``states`` (n, 6), in place, by ``steps``; states after each step to ``out``."""
+        lib = self.library
+        self._check("cpf_fleet_run", lib.lib.cpf_fleet_run(
+            ctypes.byref(self.fleet), self.dt, steps, _ptr(states, lib.State), self.work,
+            _ptr(out, lib.State)))
+
+    def outputs(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Controls (count, n, 3) and diagnostics (count, n, 5) at fleet states (count, n, 6)."""
+        lib = self.library
+        states = np.ascontiguousarray(states, dtype=lib.dtype)
+        count = states.shape[0]
+        control = np.zeros((count, self.n, len(CONTROL_NAMES)), dtype=lib.dtype)
+        diag = np.zeros((count, self.n, len(DIAGNOSTIC_NAMES)), dtype=lib.dtype)
+        self._check("cpf_fleet_outputs", lib.lib.cpf_fleet_outputs(
+            ctypes.byref(self.fleet), count, _ptr(states, lib.State), self.work,
+            _ptr(control, lib.Control), _ptr(diag, lib.Diagnostics)))
         return control, diag
+
+    def lyapunov(self, states: np.ndarray) -> np.ndarray:
+        """V (5) and V2 (count, n, 2) at fleet states (count, n, 6), by ``cpf_fleet_lyapunov``."""
+        lib = self.library
+        states = np.ascontiguousarray(states, dtype=lib.dtype)
+        count = states.shape[0]
+        values = np.zeros((count, self.n, len(LYAPUNOV_NAMES)), dtype=lib.dtype)
+        self._check("cpf_fleet_lyapunov", lib.lib.cpf_fleet_lyapunov(
+            ctypes.byref(self.fleet), count, _ptr(states, lib.State), self.work,
+            values.ctypes.data_as(ctypes.POINTER(lib.real))))
+        return values
 
 
 def _ptr(array: np.ndarray, struct: Any) -> Any:
@@ -145,6 +186,8 @@ def load_library(path: str | Path, precision: str = "double") -> CLibrary:
     lib.cpf_rhs.argtypes = [p(state), p(path_t), p(gains), p(leader), real, p(state)]
     lib.cpf_rk4_step.argtypes = [p(state), p(path_t), p(gains), p(leader), real, real,
                                  p(state)]
+    lib.cpf_lyapunov.argtypes = [p(state), p(path_t), p(gains), p(leader), real, p(real)]
+    lib.cpf_fleet_lyapunov.argtypes = [p(fleet), ctypes.c_long, p(state), p(work), p(real)]
     lib.cpf_xi.argtypes = [p(state), p(path_t)]
     lib.cpf_xi.restype = real
     lib.cpf_laplacian_row.argtypes = [real, p(real), ctypes.c_int]
@@ -154,8 +197,8 @@ def load_library(path: str | Path, precision: str = "double") -> CLibrary:
     lib.cpf_fleet_run.argtypes = [p(fleet), real, ctypes.c_long, p(state), p(work), p(state)]
     lib.cpf_fleet_outputs.argtypes = [p(fleet), ctypes.c_long, p(state), p(work), p(control),
                                       p(diag)]
-    for name in ("cpf_controller", "cpf_rhs", "cpf_rk4_step", "cpf_fleet_check",
-                 "cpf_fleet_step", "cpf_fleet_run", "cpf_fleet_outputs"):
+    for name in ("cpf_controller", "cpf_rhs", "cpf_rk4_step", "cpf_lyapunov", "cpf_fleet_check",
+                 "cpf_fleet_step", "cpf_fleet_run", "cpf_fleet_outputs", "cpf_fleet_lyapunov"):
         getattr(lib, name).restype = ctypes.c_int
     return CLibrary(path=Path(path), precision=precision, lib=lib, real=real, dtype=dtype,
                     State=state, Path=path_t, Gains=gains, Leader=leader, Control=control,

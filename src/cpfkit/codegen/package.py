@@ -54,7 +54,7 @@ PRECISIONS = ("double", "float")
 GENERATED_NAME = "cpf_gen"
 LIBRARY_TEMPLATES = ("cpf.h", "cpf.c")
 EXAMPLE_TEMPLATES = ("main.c", "Makefile", "CMakeLists.txt")
-_FUNCTION_ORDER = ("controller", "rhs", "rk4", "xi")
+_FUNCTION_ORDER = ("controller", "rhs", "rk4", "xi", "lyapunov")
 
 #: Functions of <math.h> that CasADi may emit, renamed to their float forms.
 _MATH_FUNCTIONS = ("acos", "acosh", "asin", "asinh", "atan", "atan2", "atanh", "cbrt",

@@ -156,7 +156,7 @@ def heading_marker(psi: float) -> MarkerStyle:
     return MarkerStyle(_ARROWHEAD, transform=Affine2D().rotate(float(psi)))
 
 
-def _path_points(path: Any, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def path_points(path: Any, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x, y = path.position(ca.DM(s), CASADI)
     return np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
 
@@ -192,7 +192,7 @@ def plot_paths(result: Trajectory, ax: Axes | None = None) -> PlotArtists:
     artists: dict[str, Any] = {}
     x, y, psi, s = (result.series(k) for k in ("x", "y", "psi", "s"))
     step = _stride(result, result.n)
-    paths = [_path_points(robot.path, _path_span(robot.path, x[:, i], y[:, i], s[:, i]))
+    paths = [path_points(robot.path, _path_span(robot.path, x[:, i], y[:, i], s[:, i]))
              for i, robot in enumerate(result.scenario.robots)]
     if ax is None:
         # A figure shaped like the scene, so that equal axes leave little blank space.

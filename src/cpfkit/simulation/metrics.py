@@ -16,6 +16,7 @@ calls them for its summary.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +28,8 @@ from cpfkit.symbolic.kinematics import ErrorState
 from cpfkit.symbolic.lyapunov import backstepping_lyapunov, lyapunov
 
 __all__ = ["SETTLING_HOLD_FRACTION", "SETTLING_TOLERANCE", "LyapunovSeries", "Peak",
-           "has_converged", "lyapunov_series", "peak_abs", "settling_hold", "settling_time"]
+           "error_signals", "has_converged", "held", "lyapunov_series", "peak_abs",
+           "settling_hold", "settling_time"]
 
 #: Default tolerance of :func:`settling_time`, in the units of each error (m, rad, m/s, xi).
 SETTLING_TOLERANCE = 1e-3
@@ -36,6 +38,27 @@ SETTLING_HOLD_FRACTION = 0.1
 #: Relative slack of the hold comparison: t is k * dt in floating point, so a hold of exactly
 #: the required length may come out a few ulps short.
 HOLD_RTOL = 1e-12
+
+
+def error_signals(diagnostics: np.ndarray, edges: Sequence[tuple[int, int]]) -> np.ndarray:
+    """Every error that must vanish, shape (K+1, 4 n + m), from diagnostics (K+1, n, 5).
+
+    Columns: x_e, y_e, psi_e and eta of each robot (robot 1 first within each
+    kind), then ``xi_i - xi_j`` over each 1-based edge ``(i, j)``.
+
+    Examples
+    --------
+    >>> d = np.zeros((1, 2, 5)); d[0, :, 3] = [1.0, 0.25]
+    >>> error_signals(d, [(1, 2)]).tolist()
+    [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.75]]
+    """
+    diagnostics = np.asarray(diagnostics)
+    own = diagnostics[:, :, [0, 1, 2, 4]].transpose(0, 2, 1).reshape(diagnostics.shape[0], -1)
+    xi = diagnostics[:, :, 3]
+    if not edges:
+        return own
+    i, j = (np.array(side) - 1 for side in zip(*edges, strict=True))
+    return np.concatenate([own, xi[:, i] - xi[:, j]], axis=1)
 
 
 def settling_time(t: np.ndarray, errors: np.ndarray,
@@ -89,9 +112,20 @@ def has_converged(t: np.ndarray, settled: float | None,
     >>> has_converged(t, 85.0), has_converged(t, 95.0), has_converged(t, None)
     (True, False, False)
     """
+    return held(float(t[-1]), settled, settling_hold(t, hold_fraction))
+
+
+def held(end: float, settled: float | None, hold: float) -> bool:
+    """Whether a run that settled at ``settled`` stayed settled ``hold`` seconds before ``end``.
+
+    Examples
+    --------
+    >>> held(100.0, 80.0, 20.0), held(100.0, 80.5, 20.0), held(100.0, None, 20.0)
+    (True, False, False)
+    """
     if settled is None:
         return False
-    return float(t[-1]) - settled >= settling_hold(t, hold_fraction) * (1 - HOLD_RTOL)
+    return end - settled >= hold * (1 - HOLD_RTOL)
 
 
 @dataclass(frozen=True)

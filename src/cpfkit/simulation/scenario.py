@@ -30,6 +30,9 @@ range raise :class:`~cpfkit.errors.ScenarioError` naming the key)::
     dt = 0.01              # > 0 [s]
     duration = 200.0       # > 0 [s], a whole number of steps dt
 
+    [montecarlo]           # optional: what `cpfkit montecarlo` draws and how it judges a run
+    distance = 10.0        # see cpfkit.simulation.campaign_spec for every key
+
 Bounds (:mod:`cpfkit.limits`; chosen so that the float32 C package neither overflows nor
 underflows): gains k1..k4, eps0, a, b, delta in ``GAIN_RANGE`` = [1e-6, 1e6]; positions x, y,
 abscissae s, centres and points ``|.| <= MAX_LENGTH`` = 1e6 m; a circle's radius in
@@ -78,6 +81,7 @@ from cpfkit.limits import (
     SPEED_RANGE,
     TIME_RANGE,
 )
+from cpfkit.simulation.campaign_spec import CampaignSpec
 from cpfkit.symbolic.control_law import (
     SIGMA_KINDS,
     PathFollowingLaw,
@@ -191,6 +195,9 @@ class Scenario:
         metrics and the claims of ``cpfkit run`` use: the paper's sigma, or
         :class:`~cpfkit.symbolic.control_law.SmoothSigmaLaw` (see
         :meth:`with_law`). Checked against ``gains`` (``0 < delta < eps0``).
+    campaign : CampaignSpec, default CampaignSpec()
+        What a Monte Carlo campaign on this scenario draws (the ``[montecarlo]``
+        table of the file).
 
     Examples
     --------
@@ -212,6 +219,7 @@ class Scenario:
     duration: float = 200.0
     name: str = "scenario"
     law: PathFollowingLaw = field(default_factory=PathFollowingLaw)
+    campaign: CampaignSpec = field(default_factory=CampaignSpec)
 
     def __post_init__(self) -> None:
         robots = tuple(self.robots)
@@ -231,6 +239,8 @@ class Scenario:
         if not isinstance(self.law, PathFollowingLaw):
             raise ScenarioError(f"law must be a PathFollowingLaw, got {self.law!r}")
         self.law.check_gains(self.gains)
+        if not isinstance(self.campaign, CampaignSpec):
+            raise ScenarioError(f"campaign must be a CampaignSpec, got {self.campaign!r}")
         for key in ("leader_speed", "dt", "duration"):
             object.__setattr__(self, key, positive_finite(_FIELD_NAMES[key], getattr(self, key),
                                                           ScenarioError))
@@ -436,6 +446,47 @@ def _law(gains: dict[str, Any]) -> PathFollowingLaw:
     return path_following_law(sigma, delta)
 
 
+_CAMPAIGN_KEYS = ("distance", "speed", "speed_sign", "yaw_rate", "abscissa", "gains",
+                  "link_drop", "tolerance", "hold", "early_stop")
+
+
+def _interval(name: str, value: object) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise ScenarioError(f"{name} must be a range [lo, hi], got {shown(value)}")
+    return (_number(f"{name}[0]", value[0]), _number(f"{name}[1]", value[1]))
+
+
+def _campaign(value: object, law: PathFollowingLaw, duration: float) -> CampaignSpec:
+    """The ``[montecarlo]`` table (see :mod:`cpfkit.simulation.campaign_spec`)."""
+    t = _table("montecarlo", value, _CAMPAIGN_KEYS)
+    args: dict[str, Any] = {}
+    for key in ("speed", "yaw_rate", "abscissa"):
+        if key in t:
+            args[key] = _interval(f"montecarlo.{key}", t[key])
+    for key in ("distance", "link_drop", "tolerance", "hold"):
+        if key in t:
+            args[key] = _number(f"montecarlo.{key}", t[key])
+    for key, kind in (("speed_sign", str), ("early_stop", bool)):
+        if key in t:
+            if not isinstance(t[key], kind):
+                raise ScenarioError(f"montecarlo.{key} must be a "
+                                    f"{'string' if kind is str else 'boolean'}, "
+                                    f"got {shown(t[key])}")
+            args[key] = t[key]
+    if "gains" in t:
+        g = _table("montecarlo.gains", t["gains"], ROBOT_GAIN_NAMES)
+        args["gains"] = {k: _interval(f"montecarlo.gains.{k}", v) for k, v in g.items()}
+    spec = CampaignSpec(**args)
+    spec.check_horizon(duration)
+    if "eps0" in spec.gains and law.sigma_kind == "smooth":
+        delta = law_options(law)["delta"]
+        if not spec.gains["eps0"][0] > delta:
+            raise ScenarioError(f"montecarlo.gains.eps0 must be > gains.delta = {delta:g} "
+                                f"(the smooth sigma needs delta < eps0), got "
+                                f"[{spec.gains['eps0'][0]!r}, {spec.gains['eps0'][1]!r}]")
+    return spec
+
+
 def parse_scenario(data: dict[str, Any], name: str = "scenario") -> Scenario:
     """Validate a parsed TOML document and build the :class:`Scenario`.
 
@@ -452,9 +503,9 @@ def parse_scenario(data: dict[str, Any], name: str = "scenario") -> Scenario:
     Traceback (most recent call last):
     ...
     cpfkit.errors.ScenarioError: colour is not a known key (allowed: leader, gains, graph, \
-robots, simulation)
+robots, simulation, montecarlo)
     """
-    doc = _table("", data, ("leader", "gains", "graph", "robots", "simulation"),
+    doc = _table("", data, ("leader", "gains", "graph", "robots", "simulation", "montecarlo"),
                  ("leader", "graph", "robots", "simulation"))
     leader = _table("leader", doc["leader"], ("speed",), ("speed",))
     gains_in = _table("gains", doc.get("gains", {}),
@@ -482,14 +533,14 @@ robots, simulation)
         law.check_gains(gains)
     except CpfkitError as exc:
         raise ScenarioError(str(exc)) from None
+    duration = _bounded("simulation.duration", sim["duration"], TIME_RANGE, "TIME_RANGE")
+    campaign = _campaign(doc.get("montecarlo", {}), law, duration)
     return Scenario(leader_speed=_bounded("leader.speed", leader["speed"], SPEED_RANGE,
                                           "SPEED_RANGE"), gains=gains,
                     coordination=coordination, graph=_graph(doc["graph"], len(robots)),
                     robots=robots,
                     dt=_bounded("simulation.dt", sim["dt"], TIME_RANGE, "TIME_RANGE"),
-                    duration=_bounded("simulation.duration", sim["duration"], TIME_RANGE,
-                                      "TIME_RANGE"), name=name,
-                    law=law)
+                    duration=duration, name=name, law=law, campaign=campaign)
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:

@@ -25,6 +25,7 @@ from cpfkit.simulation.metrics import (
     SETTLING_HOLD_FRACTION,
     SETTLING_TOLERANCE,
     LyapunovSeries,
+    error_signals,
     has_converged,
     lyapunov_series,
     peak_abs,
@@ -178,9 +179,8 @@ class SimulationResult:
         coordination error of each edge. Labels and an array (K+1, 4 n + m)."""
         labels = [f"{name}_{i + 1}" for name in ("x_e", "y_e", "psi_e", "eta")
                   for i in range(self.n)]
-        columns = [self.series(name) for name in ("x_e", "y_e", "psi_e", "eta")]
-        edge_labels, edge_values = self.coordination_errors()
-        return labels + edge_labels, np.column_stack([*columns, edge_values])
+        edge_labels, _values = self.coordination_errors()
+        return labels + edge_labels, error_signals(self.diagnostics, self.edges)
 
     def settling_time(self, tolerance: float = SETTLING_TOLERANCE) -> float | None:
         """Time after which every error of :meth:`error_signals` stays below ``tolerance``."""

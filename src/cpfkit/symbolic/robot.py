@@ -35,7 +35,8 @@ from cpfkit.symbolic.control_law import PathFollowingLaw, is_cacheable
 from cpfkit.symbolic.coordination_law import CoordinationLaw
 from cpfkit.symbolic.frenet import heading_from_frame
 from cpfkit.symbolic.functions import GAIN_NAMES, controller_function
-from cpfkit.symbolic.kinematics import dynamics, unicycle
+from cpfkit.symbolic.kinematics import ErrorState, dynamics, unicycle
+from cpfkit.symbolic.lyapunov import backstepping_lyapunov, lyapunov
 from cpfkit.symbolic.path import Circle, Line, arc_tangent_angle
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "DIAGNOSTIC_NAMES",
     "INPUT_NAMES",
     "LEADER_NAMES",
+    "LYAPUNOV_NAMES",
     "PATH_NAMES",
     "ROBOT_GAIN_NAMES",
     "STATE_NAMES",
@@ -59,6 +61,8 @@ ROBOT_GAIN_NAMES = (*GAIN_NAMES, "a", "b")
 LEADER_NAMES = ("v_L", "v_L_dot")
 CONTROL_NAMES = ("F", "N", "s_dot")
 DIAGNOSTIC_NAMES = ("x_e", "y_e", "psi_e", "xi", "eta")
+#: Outputs of the ``lyapunov`` Function: V of eq. (5) and V2 = V + (r - phi)^2 / 2.
+LYAPUNOV_NAMES = ("V", "V2")
 INPUT_NAMES = ("state", "path", "gains", "leader", "lxi")
 
 _LAW = CoordinationLaw()
@@ -104,8 +108,11 @@ def _closed_loop(law: PathFollowingLaw, state: Any, path: Any, gains: Any, leade
         x=st["x"], y=st["y"], psi=st["psi"], v=st["v"], r=st["r"], s=st["s"],
         x0=pa["x0"], y0=pa["y0"], h0=pa["h0"], kappa=pa["kappa"], F=coord.F,
         **{g: ga[g] for g in GAIN_NAMES})
+    errors = ErrorState(pf["x_e"], pf["y_e"], pf["psi_e"], st["v"], st["r"], st["s"])
     values = {"F": coord.F, "N": pf["N"], "s_dot": pf["s_dot"], "x_e": pf["x_e"],
-              "y_e": pf["y_e"], "psi_e": pf["psi_e"], "xi": coord.xi, "eta": coord.eta}
+              "y_e": pf["y_e"], "psi_e": pf["psi_e"], "xi": coord.xi, "eta": coord.eta,
+              "V": lyapunov(errors, pf["sigma"]),
+              "V2": backstepping_lyapunov(errors, pf["sigma"], pf["phi"])}
     # cos psi and sin psi from the frame the controller already rotated into (no new sine)
     heading = heading_from_frame(arc_tangent_angle(st["s"], pa["h0"], pa["kappa"]),
                                  pf["psi_e"], CASADI)
@@ -118,7 +125,7 @@ def _closed_loop(law: PathFollowingLaw, state: Any, path: Any, gains: Any, leade
 
 def robot_functions(law: PathFollowingLaw | None = None, *, prefix: str = "cpf_gen_"
                     ) -> dict[str, ca.Function]:
-    """The four per-robot CasADi Functions that are exported as C.
+    """The five per-robot CasADi Functions that are exported as C.
 
     Parameters
     ----------
@@ -139,6 +146,10 @@ def robot_functions(law: PathFollowingLaw | None = None, *, prefix: str = "cpf_g
         RK4 step with ``lxi`` held over the step (a robot on its own, between
         two messages; the fleet integrator does not use it).
         ``"xi"``: inputs ``state``, ``path``, output ``xi`` (what a robot sends).
+        ``"lyapunov"``: inputs :data:`INPUT_NAMES`, output ``lyapunov``
+        (:data:`LYAPUNOV_NAMES`): V of eq. (5) and the backstepping function V2
+        at the robot's state, from the same sigma and phi as the controller
+        (for monitoring a run: V2 is non-increasing while sign(v) is constant).
 
     Examples
     --------
@@ -177,4 +188,7 @@ def _build_robot_functions(law: PathFollowingLaw, prefix: str) -> dict[str, ca.F
     rk4 = ca.Function(f"{prefix}rk4", [*args, h], [nxt], [*INPUT_NAMES, "h"], ["next"], opts)
     xi = ca.Function(f"{prefix}xi", [sym["state"], sym["path"]], [values["xi"]],
                      ["state", "path"], ["xi"], opts)
-    return {"controller": controller, "rhs": rhs, "rk4": rk4, "xi": xi}
+    lyap = ca.Function(f"{prefix}lyapunov", args,
+                       [ca.vertcat(*(values[n] for n in LYAPUNOV_NAMES))], list(INPUT_NAMES),
+                       ["lyapunov"], opts)
+    return {"controller": controller, "rhs": rhs, "rk4": rk4, "xi": xi, "lyapunov": lyap}

@@ -124,6 +124,17 @@ int cpf_rk4_step(const cpf_state *state, const cpf_path *path, const cpf_gains *
   return rc;
 }
 
+int cpf_lyapunov(const cpf_state *state, const cpf_path *path, const cpf_gains *gains,
+                 const cpf_leader *leader, cpf_real lxi, cpf_real out[2]) {
+  casadi_real values[2];
+  int rc;
+  if (!state || !path || !gains || !leader || !out) return CPF_EARG;
+  if (!cpf_gains_valid(gains)) return CPF_EARG;
+  rc = cpf_call(cpf_gen_lyapunov, state, path, gains, leader, lxi, NULL, values, NULL);
+  out[0] = values[0]; out[1] = values[1];
+  return rc;
+}
+
 cpf_real cpf_xi(const cpf_state *state, const cpf_path *path) {
   const casadi_real *arg[CPF_SZ_ARG];
   casadi_real *res[CPF_SZ_RES];
@@ -283,6 +294,24 @@ int cpf_fleet_outputs(const cpf_fleet *fleet, long count, const cpf_state *state
       rc |= cpf_controller(&x[i], &fleet->paths[i], &fleet->gains, &fleet->leader, lxi,
                            &control[c * fleet->n + i],
                            diagnostics ? &diagnostics[c * fleet->n + i] : NULL);
+    }
+  }
+  return rc;
+}
+
+int cpf_fleet_lyapunov(const cpf_fleet *fleet, long count, const cpf_state *states,
+                       cpf_work *work, cpf_real *values) {
+  long c;
+  int i, rc = CPF_OK;
+  if (cpf_fleet_check(fleet) != CPF_OK || count < 0 || !states || !work || !values) {
+    return CPF_EARG;
+  }
+  for (c = 0; c < count; ++c) {
+    const cpf_state *x = &states[c * fleet->n];
+    for (i = 0; i < fleet->n; ++i) work[i].xi = cpf_xi(&x[i], &fleet->paths[i]);
+    for (i = 0; i < fleet->n; ++i) {
+      rc |= cpf_lyapunov(&x[i], &fleet->paths[i], &fleet->gains, &fleet->leader,
+                         cpf_fleet_lxi(fleet, i, work), &values[2 * (c * fleet->n + i)]);
     }
   }
   return rc;

@@ -107,6 +107,15 @@ int cpf_rhs(const cpf_state *state, const cpf_path *path, const cpf_gains *gains
 int cpf_rk4_step(const cpf_state *state, const cpf_path *path, const cpf_gains *gains,
                  const cpf_leader *leader, cpf_real lxi, cpf_real h, cpf_state *next);
 
+/**
+ * Lyapunov functions of one robot, for monitoring: out[0] = V of eq. (5) and
+ * out[1] = V2 = V + (r - phi)^2 / 2, with the controller's sigma and phi. V2 is
+ * non-increasing while sign(v) is constant. Returns CPF_OK or CPF_EARG, as
+ * cpf_controller().
+ */
+int cpf_lyapunov(const cpf_state *state, const cpf_path *path, const cpf_gains *gains,
+                 const cpf_leader *leader, cpf_real lxi, cpf_real out[2]);
+
 /** Path parameter xi = s / R that robot i sends to the robots listening to it. */
 cpf_real cpf_xi(const cpf_state *state, const cpf_path *path);
 
@@ -141,6 +150,14 @@ int cpf_fleet_run(const cpf_fleet *fleet, cpf_real h, long steps, cpf_state *sta
  */
 int cpf_fleet_outputs(const cpf_fleet *fleet, long count, const cpf_state *states,
                       cpf_work *work, cpf_control *control, cpf_diagnostics *diagnostics);
+
+/**
+ * V and V2 (see cpf_lyapunov()) of every robot for `count` fleet states
+ * states[c * n + i], to values[2 * (c * n + i)] and values[2 * (c * n + i) + 1];
+ * work[n] is scratch.
+ */
+int cpf_fleet_lyapunov(const cpf_fleet *fleet, long count, const cpf_state *states,
+                       cpf_work *work, cpf_real *values);
 
 #ifdef __cplusplus
 } /* extern "C" */
