@@ -328,7 +328,9 @@ SCALARS = (st.none() | st.booleans() | st.integers() | st.integers(-10**500, 10*
 KEYS = st.sampled_from(["leader", "speed", "gains", "k1", "k2", "a", "b", "sigma", "delta",
                         "graph", "edges", "robots", "path", "type", "center", "radius",
                         "initial", "x", "v", "simulation", "dt", "duration", "n",
-                        "adjacency", "laplacian", "description", "point", "heading"]) \
+                        "adjacency", "laplacian", "description", "point", "heading",
+                        "montecarlo", "distance", "yaw_rate", "abscissa", "link_drop",
+                        "hold", "early_stop", "speed_sign", "tolerance"]) \
     | st.text(max_size=8)
 DOCUMENTS = st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=5)
                          | st.dictionaries(KEYS, inner, max_size=6), max_leaves=30)
@@ -369,7 +371,12 @@ SCENARIO_PATHS = st.sampled_from([
     ("robots", 0, "path", "center"), ("robots", 0, "path", "direction"),
     ("robots", 0, "path", "start_angle"), ("robots", 1, "path", "heading"),
     ("robots", 1, "path", "point"), ("robots", 0, "initial", "x"), ("robots", 0, "initial", "v"),
-    ("robots", 1, "initial", "s"), ("simulation", "dt"), ("simulation", "duration")])
+    ("robots", 1, "initial", "s"), ("simulation", "dt"), ("simulation", "duration"),
+    ("montecarlo",), ("montecarlo", "distance"), ("montecarlo", "speed"),
+    ("montecarlo", "speed", 1), ("montecarlo", "speed_sign"), ("montecarlo", "yaw_rate"),
+    ("montecarlo", "abscissa", 0), ("montecarlo", "link_drop"), ("montecarlo", "tolerance"),
+    ("montecarlo", "hold"), ("montecarlo", "early_stop"), ("montecarlo", "gains"),
+    ("montecarlo", "gains", "eps0"), ("montecarlo", "gains", "eps0", 0)])
 
 
 def _valid_document() -> dict:
@@ -379,7 +386,11 @@ def _valid_document() -> dict:
                         "initial": {"x": 0.0, "y": -5.0, "psi": 0.0, "v": 0.2}},
                        {"path": {"type": "line", "point": [0.0, 0.0], "heading": 0.0},
                         "initial": {"x": 0.0, "y": 1.0, "psi": 0.0, "v": 0.2}}],
-            "simulation": {"dt": 0.01, "duration": 1.0}}
+            "simulation": {"dt": 0.01, "duration": 1.0},
+            "montecarlo": {"distance": 2.0, "speed": [0.1, 0.3], "speed_sign": "both",
+                           "yaw_rate": [-0.1, 0.1], "abscissa": [0.0, 1.0], "link_drop": 0.1,
+                           "tolerance": 1e-3, "hold": 0.5, "early_stop": True,
+                           "gains": {"eps0": [0.1, 0.5]}}}
 
 
 @FAST

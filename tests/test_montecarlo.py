@@ -225,6 +225,40 @@ def test_a_run_that_settles_too_late_has_not_converged(library):
     assert record.stop_time == 12.0
 
 
+def test_a_diverging_campaign_writes_only_finite_numbers(cache_env, tmp_path, capsys):
+    """Huge gains make the integration leave the floats: the runs are `diverged` failures,
+    cut before the first sample whose state or outputs are not finite."""
+    scenario = tmp_path / "stiff.toml"
+    scenario.write_text(BASE.replace("k1 = 1.0", "k1 = 1e6").replace("k3 = 1.0", "k3 = 1e6")
+                        .replace("k4 = 2.0", "k4 = 1e6").replace("duration = 200.0",
+                                                                 "duration = 20.0"))
+    out = tmp_path / "mc"
+    assert main(["montecarlo", "--scenario", str(scenario), "--runs", "6", "--seed", "0",
+                 "--workers", "1", "--out", str(out), "--format", "json"]) == 1
+    text = capsys.readouterr().out
+    summary = json.loads(text)
+    assert summary["counts"]["diverged"] >= 1 and not summary["passed"]
+    for name in ("runs.csv", "summary.json"):
+        content = (out / name).read_text().lower()
+        assert "nan" not in content and "inf" not in content, name
+    rows = (out / "runs.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    for row in rows[1:]:
+        cells = dict(zip(header, row.split(","), strict=True))
+        if cells["outcome"] == "diverged":
+            assert cells["settling_time"] == "" and cells["converged"] == "0"
+
+
+def test_smooth_sigma_from_the_command_line_checks_the_drawn_eps0(tmp_path, capsys):
+    scenario = tmp_path / "eps.toml"
+    scenario.write_text(BASE + "\n[montecarlo.gains]\neps0 = [0.01, 0.04]\n")
+    out = tmp_path / "mc"
+    assert main(["montecarlo", "--scenario", str(scenario), "--runs", "2", "--seed", "0",
+                 "--sigma", "smooth", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "montecarlo.gains.eps0 must be > gains.delta = 0.05" in err and not out.exists()
+
+
 def test_worst_runs_put_failures_first(build_cache):
     result = run_campaign(_gentle(duration=12.0, hold=8.0), 5, 4, engine="loop",
                           cache=build_cache)

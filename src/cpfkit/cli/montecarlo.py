@@ -83,7 +83,13 @@ def _progress(done: int, total: int, failures: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit montecarlo`` and return its exit code."""
-    from cpfkit.cli.options import ArgumentError, check_seed, check_workers, scenario_of
+    from cpfkit.cli.options import (
+        ArgumentError,
+        check_seed,
+        check_simulation_size,
+        check_workers,
+        scenario_of,
+    )
 
     seed = check_seed(args.seed)
     check_workers(args.workers)
@@ -103,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
         check_address(args.scheduler)
     scenario = scenario_of(args)
     scenario.campaign.check_horizon(scenario.duration)
+    check_simulation_size(scenario.steps, scenario.n)  # each worker holds one run's samples
     if args.replay is not None:
         return _replay(args, scenario, seed)
     from cpfkit.reports.campaign import format_campaign

@@ -176,8 +176,8 @@ def campaign_summary(result: CampaignResult) -> dict[str, Any]:
 
 
 def summary_json(summary: dict[str, Any]) -> str:
-    """``summary`` as indented JSON."""
-    return json.dumps(summary, indent=2, sort_keys=True) + "\n"
+    """``summary`` as indented JSON (strict: a NaN or an infinity is an error, never written)."""
+    return json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n"
 
 
 def _settled(value: float | None) -> str:
@@ -223,8 +223,10 @@ def format_campaign(summary: dict[str, Any]) -> str:
         lines.append(f"FAILED: {len(failures)} run(s) contradict Propositions 1-2: {shown}"
                      f"{more}")
     else:
+        coarse = summary["counts"]["coarse_step"]
         v2 = (f"V2 was non-increasing wherever sign(v) was constant in all {summary['runs']} "
-              f"runs")
+              f"runs" + (f" ({coarse} of them only at dt/{REFINE_FACTOR}: reduce simulation.dt)"
+                         if coarse else ""))
         if summary["judged_runs"]:
             lines.append(f"PASSED: all {summary['judged_runs']} runs whose speed kept its sign "
                          f"(and that Proposition 2 covers) converged, and {v2}")

@@ -97,6 +97,11 @@ def plot_settling_histogram(result: CampaignResult) -> Figure:
                label=f"horizon - hold = {deadline:g} s (settling later: not converged)")
     if never:
         ax.plot([], [], " ", label=f"{never} runs never settled")
+    if not settled.size:
+        ax.text(0.5, 0.5, "no run settled within the horizon", transform=ax.transAxes,
+                ha="center", va="center", color="0.3")
+    ax.set_xlim(0.0, result.scenario.duration)
+    ax.set_ylim(0.0, None if settled.size else 1.0)
     ax.set_xlabel("settling time [s] (every error below "
                   f"{spec.tolerance:g} from then on)")
     ax.set_ylabel("runs")

@@ -43,6 +43,7 @@ from cpfkit.symbolic.path import Circle
 
 __all__ = [
     "LOG_FLOOR",
+    "LYAPUNOV_CEILING",
     "LYAPUNOV_FLOOR",
     "MAX_LEGEND_ROBOTS",
     "OverviewPlot",
@@ -258,6 +259,8 @@ def plot_speeds(result: Trajectory, ax: Axes | None = None) -> PlotArtists:
 LOG_FLOOR = 1e-16
 #: The Lyapunov plot draws V and V2 below this value at it.
 LYAPUNOV_FLOOR = 1e-30
+#: ... and above this one at it: a diverged run reaches 1e300, where a log axis overflows.
+LYAPUNOV_CEILING = 1e100
 
 
 def _log_floor(values: np.ndarray) -> np.ndarray:
@@ -369,23 +372,24 @@ def plot_lyapunov(result: Trajectory, ax: Axes | None = None) -> PlotArtists:
 
     (6) makes V2 non-increasing while sign(v) is constant; the crossings of
     v = 0 are drawn as dotted vertical lines, since there sigma jumps and so
-    do V and V2. Values below :data:`LYAPUNOV_FLOOR` are drawn at it. Artists: ``"V i"``,
+    do V and V2. Values below :data:`LYAPUNOV_FLOOR` are drawn at it, and values above
+    :data:`LYAPUNOV_CEILING` (a run that diverged) at that. Artists: ``"V i"``,
     ``"V2 i"`` and ``"crossing k"``.
     """
     ax = _axes(ax)
     series = result.lyapunov()
     step = _stride(result, 2 * result.n)
     artists: dict[str, Any] = {}
-    floor = LYAPUNOV_FLOOR
+    floor, ceiling = LYAPUNOV_FLOOR, LYAPUNOV_CEILING
     for i in range(result.n):
         color = robot_color(i)
         (artists[f"V {i + 1}"],) = ax.plot(result.t[::step],
-                                            np.maximum(series.V[::step, i], floor),
+                                            np.clip(series.V[::step, i], floor, ceiling),
                                             color=color, lw=1.2,
                                             label=f"V_{i + 1} (5)" if i < MAX_LEGEND_ROBOTS
                                             else None)
         (artists[f"V2 {i + 1}"],) = ax.plot(result.t[::step],
-                                             np.maximum(series.V2[::step, i], floor),
+                                             np.clip(series.V2[::step, i], floor, ceiling),
                                              color=color, lw=1.0, ls="--",
                                              label=f"V2_{i + 1}" if i < MAX_LEGEND_ROBOTS
                                              else None)

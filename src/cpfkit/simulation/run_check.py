@@ -34,6 +34,7 @@ and ``not_converged`` are failures of the claims (:data:`FAILURES`).
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from dataclasses import dataclass, replace
@@ -50,9 +51,23 @@ from cpfkit.simulation.scenario import Scenario
 from cpfkit.simulation.simulate import SimulationResult, speed_crossings
 from cpfkit.symbolic.robot import STATE_NAMES
 
-__all__ = ["CHECK_INTERVAL", "FAILURES", "LYAPUNOV_ATOL", "LYAPUNOV_RTOL", "OUTCOMES",
-           "REFINE_FACTOR", "RunRecord", "RunTrajectory", "as_result", "check_run",
-           "judged_steps", "lyapunov_slack", "prop2_covers", "psi_e_wraps"]
+__all__ = [
+    "CHECK_INTERVAL",
+    "FAILURES",
+    "LYAPUNOV_ATOL",
+    "LYAPUNOV_RTOL",
+    "MAX_REFINED_STEPS",
+    "OUTCOMES",
+    "REFINE_FACTOR",
+    "RunRecord",
+    "RunTrajectory",
+    "as_result",
+    "check_run",
+    "judged_steps",
+    "lyapunov_slack",
+    "prop2_covers",
+    "psi_e_wraps",
+]
 
 #: Simulated seconds between two early-stop checks (one C call per chunk).
 CHECK_INTERVAL = 1.0
@@ -67,6 +82,9 @@ OUTCOMES = ("diverged", "v2_rise", "coarse_step", "speed_crossing", "outside_pro
 #: A run whose V2 rose is integrated again with the step divided by this; if V2 is then
 #: monotone, the rise was the integrator's (outcome ``coarse_step``), not the law's.
 REFINE_FACTOR = 10
+#: Longest refined run [steps]: its samples take (steps + 1) x n x 16 x 8 bytes (51 MB per
+#: robot here). A longer one is not refined, and a V2 rise stays a failure (``v2_rise``).
+MAX_REFINED_STEPS = 400_000
 FAILURES = ("diverged", "v2_rise", "not_converged")
 
 
@@ -175,9 +193,23 @@ def _monotone(values: np.ndarray, keep: np.ndarray) -> tuple[bool, float]:
     """Largest rise of ``values`` (K+1, n) over the ``keep`` steps, in units of the slack."""
     if values.shape[0] < 2:
         return True, 0.0
-    rise = np.where(keep, (values[1:] - values[:-1]) / lyapunov_slack(values[:-1]), -np.inf)
+    with np.errstate(invalid="ignore", over="ignore"):
+        rise = (values[1:] - values[:-1]) / lyapunov_slack(values[:-1])
+    rise = np.where(keep, np.where(np.isnan(rise), np.inf, rise), -np.inf)  # NaN fails
     worst = float(np.max(rise))
-    return worst <= 1.0, max(worst, 0.0) if math.isfinite(worst) else 0.0
+    return worst <= 1.0, min(max(worst, 0.0), sys.float_info.max)
+
+
+def _finite_rows(*arrays: np.ndarray) -> np.ndarray:
+    """Whether every value of each sample (first axis) of all ``arrays`` is finite."""
+    return np.logical_and.reduce([np.all(np.isfinite(a.reshape(a.shape[0], -1)), axis=1)
+                                  for a in arrays])
+
+
+def _peak(values: np.ndarray) -> float:
+    """The largest finite ``|value|`` (0 when there is none)."""
+    finite = np.abs(values[np.isfinite(values)])
+    return float(finite.max()) if finite.size else 0.0
 
 
 def check_run(scenario: Scenario, library: Any, run: int = 0, *,
@@ -199,8 +231,9 @@ def check_run(scenario: Scenario, library: Any, run: int = 0, *,
         Also return the samples (for ``--replay``).
     refine : bool
         If V2 rose, integrate the run again with ``dt / REFINE_FACTOR`` (over
-        the same simulated time) and record its largest rise: ``coarse_step``
-        when V2 is monotone at the finer step.
+        the same simulated time, up to :data:`MAX_REFINED_STEPS` steps) and
+        record its largest rise: ``coarse_step`` when V2 is monotone at the finer
+        step.
     reuse_buffers : bool
         Integrate into this thread's arrays of the last run of the same size (see
         :func:`_buffers`); the refined run uses arrays of its own.
@@ -224,31 +257,38 @@ def check_run(scenario: Scenario, library: Any, run: int = 0, *,
 
     session = library.session(fleet)
 
-    def outputs(lo: int, hi: int) -> None:
+    def outputs(lo: int, hi: int) -> int:
+        """Outputs of samples lo..hi-1; the count of them, from lo, that are all finite."""
         nonlocal last_above
-        controls[lo:hi], diags[lo:hi] = session.outputs(states[lo:hi])
-        above = ~np.all(np.abs(error_signals(diags[lo:hi], edges)) < spec.tolerance, axis=1)
+        with np.errstate(all="ignore"):
+            controls[lo:hi], diags[lo:hi] = session.outputs(states[lo:hi])
+        ok = _finite_rows(states[lo:hi], controls[lo:hi], diags[lo:hi])
+        good = hi - lo if ok.all() else int(np.argmin(ok))
+        above = ~np.all(np.abs(error_signals(diags[lo:lo + good], edges)) < spec.tolerance,
+                        axis=1)
         if above.any():
             last_above = lo + int(np.flatnonzero(above)[-1])
+        return good
 
-    outputs(0, 1)
-    while done < total:
+    diverged = outputs(0, 1) < 1
+    while done < total and not diverged:
         m = min(chunk, total - done)
-        session.run(current, m, states[done + 1:done + 1 + m])
-        finite = np.all(np.isfinite(states[done + 1:done + 1 + m].reshape(m, -1)), axis=1)
-        if not finite.all():
-            m = int(np.argmin(finite))  # keep the finite samples before the first bad one
-            diverged = True
-        if m:
-            outputs(done + 1, done + 1 + m)
-        done += m
-        if diverged or (spec.early_stop and done - (last_above + 1) >= hold_steps):
+        with np.errstate(all="ignore"):
+            session.run(current, m, states[done + 1:done + 1 + m])
+        good = outputs(done + 1, done + 1 + m)  # the samples before the first one not finite
+        diverged = good < m
+        done += good
+        if spec.early_stop and done - (last_above + 1) >= hold_steps:
             break
     end = done + 1
-    lyap[:end] = session.lyapunov(states[:end])  # once: only the final check needs them
+    with np.errstate(all="ignore"):
+        lyap[:end] = session.lyapunov(states[:end])  # once: only the final check needs them
+    finite_v = _finite_rows(lyap[:end])
+    if not finite_v.all():
+        end, diverged = max(1, int(np.argmin(finite_v))), True
     t = np.arange(end) * dt
     errors = error_signals(diags[:end], edges)
-    settled = settling_time(t, errors, spec.tolerance)
+    settled = None if diverged else settling_time(t, errors, spec.tolerance)
     converged = not diverged and held(float(t[-1]), settled, hold)
     v = states[:end, :, 3]
     wraps = psi_e_wraps(diags[:end, :, 2])
@@ -259,7 +299,8 @@ def check_run(scenario: Scenario, library: Any, run: int = 0, *,
     crossings = len(speed_crossings(t, v))
     reachable, cond17 = prop2_covers(scenario)
     refined = None
-    if not v2_ok and not diverged and refine:
+    fine_steps = (end - 1) * REFINE_FACTOR
+    if not v2_ok and not diverged and refine and fine_steps <= MAX_REFINED_STEPS:
         fine = scenario.with_time(dt=dt / REFINE_FACTOR, duration=max(float(t[-1]), dt))
         fine = replace(fine, campaign=replace(spec, early_stop=False))
         refined = check_run(fine, library, run, refine=False,
@@ -276,12 +317,12 @@ def check_run(scenario: Scenario, library: Any, run: int = 0, *,
         outcome = "converged" if converged else "not_converged"
     record = RunRecord(
         run=run, outcome=outcome, converged=converged, settling_time=settled,
-        stop_time=float(t[-1]), peak_F=float(np.max(np.abs(controls[:end, :, 0]))),
-        peak_N=float(np.max(np.abs(controls[:end, :, 1]))), crossings=crossings,
+        stop_time=float(t[-1]), peak_F=_peak(controls[:end, :, 0]),
+        peak_N=_peak(controls[:end, :, 1]), crossings=crossings,
         wraps=int(np.count_nonzero(wraps)),
         v2_monotone=v2_ok, v2_max_rise=v2_rise, refined_v2_max_rise=refined, v_monotone=v_ok,
         reachable=reachable,
-        condition17=cond17, final_error=float(np.max(np.abs(errors[-1]))),
+        condition17=cond17, final_error=_peak(errors[-1]),
         wall_time=time.perf_counter() - start)
     trajectory = RunTrajectory(states[:end].copy(), controls[:end].copy(), diags[:end].copy(),
                                lyap[:end].copy()) if keep_trajectory else None

@@ -241,6 +241,13 @@ class Scenario:
         self.law.check_gains(self.gains)
         if not isinstance(self.campaign, CampaignSpec):
             raise ScenarioError(f"campaign must be a CampaignSpec, got {self.campaign!r}")
+        drawn_eps0 = self.campaign.gains.get("eps0")
+        if drawn_eps0 is not None and self.law.sigma_kind == "smooth":
+            delta = law_options(self.law)["delta"]
+            if not drawn_eps0[0] > delta:
+                raise ScenarioError(f"montecarlo.gains.eps0 must be > gains.delta = {delta:g} "
+                                    f"(the smooth sigma needs delta < eps0), got "
+                                    f"[{drawn_eps0[0]!r}, {drawn_eps0[1]!r}]")
         for key in ("leader_speed", "dt", "duration"):
             object.__setattr__(self, key, positive_finite(_FIELD_NAMES[key], getattr(self, key),
                                                           ScenarioError))
@@ -456,7 +463,7 @@ def _interval(name: str, value: object) -> tuple[float, float]:
     return (_number(f"{name}[0]", value[0]), _number(f"{name}[1]", value[1]))
 
 
-def _campaign(value: object, law: PathFollowingLaw, duration: float) -> CampaignSpec:
+def _campaign(value: object, duration: float) -> CampaignSpec:
     """The ``[montecarlo]`` table (see :mod:`cpfkit.simulation.campaign_spec`)."""
     t = _table("montecarlo", value, _CAMPAIGN_KEYS)
     args: dict[str, Any] = {}
@@ -478,12 +485,6 @@ def _campaign(value: object, law: PathFollowingLaw, duration: float) -> Campaign
         args["gains"] = {k: _interval(f"montecarlo.gains.{k}", v) for k, v in g.items()}
     spec = CampaignSpec(**args)
     spec.check_horizon(duration)
-    if "eps0" in spec.gains and law.sigma_kind == "smooth":
-        delta = law_options(law)["delta"]
-        if not spec.gains["eps0"][0] > delta:
-            raise ScenarioError(f"montecarlo.gains.eps0 must be > gains.delta = {delta:g} "
-                                f"(the smooth sigma needs delta < eps0), got "
-                                f"[{spec.gains['eps0'][0]!r}, {spec.gains['eps0'][1]!r}]")
     return spec
 
 
@@ -534,7 +535,7 @@ robots, simulation, montecarlo)
     except CpfkitError as exc:
         raise ScenarioError(str(exc)) from None
     duration = _bounded("simulation.duration", sim["duration"], TIME_RANGE, "TIME_RANGE")
-    campaign = _campaign(doc.get("montecarlo", {}), law, duration)
+    campaign = _campaign(doc.get("montecarlo", {}), duration)
     return Scenario(leader_speed=_bounded("leader.speed", leader["speed"], SPEED_RANGE,
                                           "SPEED_RANGE"), gains=gains,
                     coordination=coordination, graph=_graph(doc["graph"], len(robots)),
