@@ -23,6 +23,10 @@ def test_cli_choices_are_those_of_the_library():
     assert (cli_options.SIGMA_KINDS, cli_options.DEFAULT_DELTA) == (SIGMA_KINDS, DEFAULT_DELTA)
     assert cli_simulate.BACKENDS == BACKENDS
     assert (cli_run.DEFAULT_OUT, cli_run.FIGURE_FORMATS) == (DEFAULT_OUT, FIGURE_FORMATS)
+    from cpfkit.cli import montecarlo as cli_montecarlo
+    from cpfkit.limits import MAX_RUNS
+
+    assert cli_montecarlo.MAX_RUNS == MAX_RUNS
 
 
 def test_building_the_parser_loads_no_heavy_library():
