@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections.abc import Iterable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -28,11 +29,12 @@ from cpfkit.simulation.run_check import (
     REFINE_FACTOR,
     RunRecord,
 )
+from cpfkit.simulation.scenario import Scenario
 from cpfkit.symbolic.control_law import law_options
 from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES, STATE_NAMES
 
 __all__ = ["OUTCOME_TEXT", "PERCENTILES", "campaign_summary", "format_campaign",
-           "replay_summary", "run_row", "runs_columns", "runs_csv", "summary_json",
+           "replay_summary", "run_row", "runs_columns", "runs_csv", "runs_table", "summary_json",
            "timings_csv", "write_campaign"]
 
 #: Percentiles of ``summary.json``.
@@ -90,20 +92,21 @@ def run_row(draw: RunDraw, record: RunRecord, gains: tuple[str, ...], drops: boo
     return row
 
 
-def _drawn_gains(result: CampaignResult) -> tuple[str, ...]:
-    return tuple(g for g in ROBOT_GAIN_NAMES if g in result.scenario.campaign.gains)
+def runs_table(scenario: Scenario, pairs: Iterable[tuple[RunDraw, RunRecord]]) -> str:
+    """``runs.csv`` text for ``(draw, record)`` pairs of a campaign on ``scenario``."""
+    gains = tuple(g for g in ROBOT_GAIN_NAMES if g in scenario.campaign.gains)
+    drops = scenario.campaign.link_drop > 0
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(runs_columns(scenario.n, gains, drops))
+    for draw, record in pairs:
+        writer.writerow(run_row(draw, record, gains, drops))
+    return buffer.getvalue()
 
 
 def runs_csv(result: CampaignResult) -> str:
     """The text of ``runs.csv`` (see the module)."""
-    gains = _drawn_gains(result)
-    drops = result.scenario.campaign.link_drop > 0
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(runs_columns(result.scenario.n, gains, drops))
-    for draw, record in zip(result.draws, result.records, strict=True):
-        writer.writerow(run_row(draw, record, gains, drops))
-    return buffer.getvalue()
+    return runs_table(result.scenario, zip(result.draws, result.records, strict=True))
 
 
 def timings_csv(result: CampaignResult) -> str:

@@ -22,13 +22,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from cpfkit.reports.campaign import (
-    replay_summary,
-    run_row,
-    runs_columns,
-    summary_json,
-    write_campaign,
-)
+from cpfkit.reports.campaign import replay_summary, runs_table, summary_json, write_campaign
 from cpfkit.reports.campaign_figures import campaign_figures, replay_figures
 from cpfkit.reports.output import atomic_directory
 from cpfkit.reports.run_report import write_figures
@@ -43,7 +37,6 @@ from cpfkit.simulation.campaign import (
 from cpfkit.simulation.montecarlo import RunDraw
 from cpfkit.simulation.run_check import FAILURES, RunRecord
 from cpfkit.simulation.scenario import Scenario
-from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
 
 __all__ = ["Replay", "montecarlo", "replay"]
 
@@ -61,13 +54,6 @@ class Replay:
     def failed(self) -> bool:
         """Whether the run contradicts Propositions 1-2."""
         return self.record.outcome in FAILURES
-
-
-def _row_text(scenario: Scenario, draw: RunDraw, record: RunRecord) -> tuple[str, str]:
-    gains = tuple(g for g in ROBOT_GAIN_NAMES if g in scenario.campaign.gains)
-    drops = scenario.campaign.link_drop > 0
-    header = ",".join(runs_columns(scenario.n, gains, drops))
-    return header, ",".join(run_row(draw, record, gains, drops))
 
 
 def _same(a: RunRecord, b: RunRecord) -> bool:
@@ -106,10 +92,10 @@ def replay(scenario: Scenario, seed: int, run: int, out: str | Path, *, force: b
     """Run ``run`` of the campaign with ``seed`` alone and write it into ``out``."""
     with atomic_directory(out, force=force) as tmp:
         draw, record, simulation = replay_run(scenario, seed, run)
-        header, row = _row_text(scenario, draw, record)
-        (tmp / "runs.csv").write_text(f"{header}\n{row}\n", encoding="utf-8")
+        table = runs_table(scenario, [(draw, record)])
+        (tmp / "runs.csv").write_text(table, encoding="utf-8")
         write_trajectory_csv(simulation, tmp / "trajectory.csv")
         summary = replay_summary(draw, record, scenario.name, seed)
         (tmp / "summary.json").write_text(summary_json(summary), encoding="utf-8")
         write_figures(replay_figures(simulation, run), tmp, figure_format)
-    return Replay(draw, record, summary, row)
+    return Replay(draw, record, summary, table.splitlines()[1])
