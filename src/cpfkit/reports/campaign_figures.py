@@ -17,6 +17,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
 from cpfkit.reports.figures import (
+    CIRCLE_POINTS,
     path_points,
     plot_lyapunov,
     plot_overview,
@@ -36,7 +37,7 @@ _LINE_REACH = 20.0
 
 def _path_xy(path: Any, reach: float) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(path, Circle):
-        s = np.linspace(0.0, 2 * np.pi * path.radius, 361)
+        s = np.linspace(0.0, 2 * np.pi * path.radius, CIRCLE_POINTS)
     else:
         s = np.linspace(-reach, reach, 2)
     return path_points(path, s)

@@ -260,10 +260,13 @@ def run_campaign(scenario: Scenario, runs: int, seed: int, *, workers: int | Non
         size = batch_size or max(1, min(MAX_BATCH, runs))
         t0 = time.perf_counter()
         pairs: list[tuple[RunDraw, RunRecord]] = []
+        failures = 0
         for ids in batch_ids(runs, size):
-            pairs.extend(run_batch(scenario, seed, ids, cache_arg))
+            batch = run_batch(scenario, seed, ids, cache_arg)
+            pairs.extend(batch)
+            failures += sum(r.outcome in FAILURES for _, r in batch)
             if progress is not None:
-                progress(len(pairs), runs, sum(r.outcome in FAILURES for _, r in pairs))
+                progress(len(pairs), runs, failures)
         return _result(scenario, seed, pairs, time.perf_counter() - t0, t0 - started, 1,
                        "loop", "", size)
     return _run_dask(scenario, runs, seed, workers, scheduler, batch_size, progress, cache_arg,

@@ -42,6 +42,7 @@ from types import MappingProxyType
 
 from cpfkit.errors import ScenarioError
 from cpfkit.limits import GAIN_RANGE, MAX_LENGTH, MAX_RATE, SPEED_RANGE, TIME_RANGE
+from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
 
 __all__ = ["SPEED_SIGNS", "CampaignSpec"]
 
@@ -49,7 +50,6 @@ __all__ = ["SPEED_SIGNS", "CampaignSpec"]
 SPEED_SIGNS = ("positive", "both")
 #: Fraction of the horizon that is the default hold T_hold.
 DEFAULT_HOLD_FRACTION = 0.1
-_GAIN_KEYS = ("k1", "k2", "k3", "k4", "eps0", "a", "b")
 
 
 def _range(name: str, value: tuple[float, float], low: float, high: float, limit: str,
@@ -118,9 +118,9 @@ class CampaignSpec:
                                                     MAX_LENGTH, "limits.MAX_LENGTH"))
         gains = {}
         for key, bounds in dict(self.gains).items():
-            if key not in _GAIN_KEYS:
+            if key not in ROBOT_GAIN_NAMES:
                 raise ScenarioError(f"montecarlo.gains.{key} is not a known key (allowed: "
-                                    f"{', '.join(_GAIN_KEYS)})")
+                                    f"{', '.join(ROBOT_GAIN_NAMES)})")
             high = 1.0 if key == "k2" else GAIN_RANGE[1]
             limit = "0 < k2 <= 1" if key == "k2" else "limits.GAIN_RANGE"
             gains[key] = _range(f"gains.{key}", bounds, GAIN_RANGE[0], high, limit, True)

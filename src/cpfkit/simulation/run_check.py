@@ -46,7 +46,7 @@ from cpfkit._arrays import readonly
 from cpfkit.coordination.condition17 import condition17
 from cpfkit.graph.reachability import has_globally_reachable_vertex
 from cpfkit.graph.spectrum import laplacian_spectrum
-from cpfkit.simulation.metrics import error_signals, held, settling_time
+from cpfkit.simulation.metrics import HOLD_RTOL, error_signals, held, settling_time
 from cpfkit.simulation.scenario import Scenario
 from cpfkit.simulation.simulate import SimulationResult, speed_crossings
 from cpfkit.symbolic.robot import STATE_NAMES
@@ -252,7 +252,7 @@ def check_run(scenario: Scenario, library: Any, run: int = 0, *,
     states[0] = fleet.initial
     current = np.array(fleet.initial, dtype=float)
     chunk = max(1, round(CHECK_INTERVAL / dt))
-    hold_steps = hold / dt * (1 - 1e-12)
+    hold_steps = hold / dt * (1 - HOLD_RTOL)  # the slack of metrics.held
     done, last_above, diverged = 0, -1, False
 
     session = library.session(fleet)

@@ -58,7 +58,7 @@ without ``sigma = "smooth"`` is an error.
 from __future__ import annotations
 
 import tomllib
-from dataclasses import KW_ONLY, dataclass, field, replace
+from dataclasses import KW_ONLY, dataclass, field, fields, replace
 from decimal import Decimal
 from importlib import resources
 from pathlib import Path
@@ -453,8 +453,7 @@ def _law(gains: dict[str, Any]) -> PathFollowingLaw:
     return path_following_law(sigma, delta)
 
 
-_CAMPAIGN_KEYS = ("distance", "speed", "speed_sign", "yaw_rate", "abscissa", "gains",
-                  "link_drop", "tolerance", "hold", "early_stop")
+_CAMPAIGN_KEYS = tuple(f.name for f in fields(CampaignSpec))
 
 
 def _interval(name: str, value: object) -> tuple[float, float]:
