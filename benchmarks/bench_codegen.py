@@ -22,19 +22,16 @@ package's Makefile does.
 
 from __future__ import annotations
 
-import argparse
-import json
 import shutil
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from timing import median_time
+from timing import bench_main, median_time
 
 from cpfkit.codegen.binding import load_library
 from cpfkit.codegen.build import build_library
@@ -71,7 +68,7 @@ def bench_controller(work: Path, repeat: int) -> dict[str, float]:
     d = work / "ctrl"
     d.mkdir()
     write_package(library_sources("double"), d)
-    for name in ("bench_main.c", "hand_controller.c", "hand_controller.h"):
+    for name in ("bench_main.c", "bench_util.h", "hand_controller.c", "hand_controller.h"):
         shutil.copy(HERE / name, d / name)
     _run(["gcc", *CFLAGS, "-o", "bench", "bench_main.c", "hand_controller.c", "cpf.c",
           "cpf_gen.c", "-lm"], d)
@@ -84,7 +81,8 @@ def bench_controller(work: Path, repeat: int) -> dict[str, float]:
         gen.append(g)
         hand.append(h)
     f = robot_functions()["controller"]
-    args = [rows[0, :6], rows[0, 6:11], rows[0, 11:18], rows[0, 18:20], rows[0, 20]]
+    args = [np.append(rows[0, :6], rows[0, 5]), rows[0, 6:11], rows[0, 11:18], rows[0, 18:20],
+            rows[0, 20]]  # tau = s on lines and circles
     calls = 2000
     py = median_time(lambda: [f(*args) for _ in range(calls)], repeat) / calls * 1e9
     g, h = statistics.median(gen), statistics.median(hand)
@@ -111,7 +109,7 @@ def bench_paper(work: Path, repeat: int) -> dict[str, float]:
 
     def c_run():
         states = np.array(fleet.initial)
-        lib.run(fleet, states, fleet.steps, np.empty((fleet.steps, fleet.n, 6)))
+        lib.run(fleet, states, fleet.steps, np.empty((fleet.steps, fleet.n, 7)))
         return states
 
     c_run()
@@ -120,7 +118,7 @@ def bench_paper(work: Path, repeat: int) -> dict[str, float]:
     rate = casadi_fleet_rate(fleet)
 
     def f(t, y):
-        return np.asarray(rate(y.reshape(fleet.n, 6).T)).T.ravel()
+        return np.asarray(rate(y.reshape(fleet.n, 7).T)).T.ravel()
 
     def scipy_run(rtol=1e-8, atol=1e-10, method="RK45"):
         return solve_ivp(f, (0.0, scenario.duration), fleet.initial.ravel(), method=method,
@@ -154,7 +152,7 @@ def _ring_fleet(n: int) -> FleetData:
     R = 2.0 + 0.01 * np.arange(n)
     return FleetData(paths=np.column_stack([np.zeros(n), -R, np.zeros(n), 1 / R, R]),
                      initial=np.column_stack([np.zeros(n), -R - 1, np.zeros((n, 1)),
-                                              np.full(n, 0.2), np.zeros((n, 2))]),
+                                              np.full(n, 0.2), np.zeros((n, 3))]),
                      gains=[1.0, 0.8, 1.0, 2.0, 0.5, 2.0, 1.0], leader=[0.1, 0.0],
                      neighbours=[[(i + 1) % n] for i in range(n)], dt=0.01, steps=20000)
 
@@ -222,21 +220,10 @@ def _report(r: dict[str, dict[str, float]]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--json", action="store_true", help="print JSON instead of text")
-    parser.add_argument("--repeat", type=int, default=5, help="repetitions (default 5)")
-    args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="cpfkit-bench-") as tmp:
-        work = Path(tmp)
-        result = {"controller": bench_controller(work, args.repeat),
-                  "fleet": bench_fleet(work, args.repeat),
-                  "paper": bench_paper(work, args.repeat),
-                  "codegen": bench_codegen(work, args.repeat)}
-    print(json.dumps(result, indent=2) if args.json else _report(result))
-    return 0
+def bench_all(work: Path, repeat: int) -> dict[str, dict[str, float]]:
+    return {"controller": bench_controller(work, repeat), "fleet": bench_fleet(work, repeat),
+            "paper": bench_paper(work, repeat), "codegen": bench_codegen(work, repeat)}
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(bench_main(__doc__, bench_all, _report))

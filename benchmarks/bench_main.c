@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <time.h>
 
+#include "bench_util.h"
 #include "cpf.h"
 #include "hand_controller.h"
 
@@ -25,12 +26,6 @@ static cpf_path paths[MAX_ROWS];
 static cpf_gains gains[MAX_ROWS];
 static cpf_leader leaders[MAX_ROWS];
 
-static double now(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static int load(const char *file) {
   FILE *f = fopen(file, "r");
   int n = 0, k;
@@ -41,7 +36,7 @@ static int load(const char *file) {
     }
     if (k < 21) break;
     states[n] = (cpf_state){rows[n][0], rows[n][1], rows[n][2], rows[n][3], rows[n][4],
-                            rows[n][5]};
+                            rows[n][5], rows[n][5]}; /* tau = s on lines and circles */
     paths[n] = (cpf_path){rows[n][6], rows[n][7], rows[n][8], rows[n][9], rows[n][10]};
     gains[n] = (cpf_gains){rows[n][11], rows[n][12], rows[n][13], rows[n][14], rows[n][15],
                            rows[n][16], rows[n][17]};
@@ -83,16 +78,6 @@ static double time_calls(void (*fn)(int, double *), int n, long reps) {
 #define ROUNDS 101
 /* per-block figures: generated / hand ns (call), robot-steps/s (fleet) */
 static double blocks_a[ROUNDS], blocks_b[ROUNDS];
-
-static int compare(const void *a, const void *b) {
-  const double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-static double median(double *v, int n) {
-  qsort(v, (size_t)n, sizeof v[0], compare);
-  return v[n / 2];
-}
 
 static cpf_state fleet_states[MAX_ROBOTS];
 static cpf_work fleet_work[MAX_ROBOTS];
@@ -143,7 +128,7 @@ int main(int argc, char **argv) {
     for (i = 0; i < n; ++i) {
       double R = 2.0 + i * 0.01;
       fleet_paths[i] = (cpf_path){0.0, -R, 0.0, 1.0 / R, R};
-      fleet_states[i] = (cpf_state){0.0, -R - 1.0, 0.0, 0.2, 0.0, 0.0};
+      fleet_states[i] = (cpf_state){0.0, -R - 1.0, 0.0, 0.2, 0.0, 0.0, 0.0};
       nbr_start[i] = i;
       nbr[i] = (i + 1) % n;
     }

@@ -6,6 +6,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from cpfkit.simulation.backends import casadi_fleet_rate
+from cpfkit.symbolic.robot import STATE_NAMES
 
 
 def crossing_toml(delta: float) -> str:
@@ -44,9 +45,21 @@ def reference_final(scenario, tol: float) -> np.ndarray:
     rate = casadi_fleet_rate(fleet)
 
     def f(t, y):
-        return np.asarray(rate(y.reshape(fleet.n, 6).T)).T.ravel()
+        return np.asarray(rate(y.reshape(fleet.n, len(STATE_NAMES)).T)).T.ravel()
 
     sol = solve_ivp(f, (0.0, scenario.duration), fleet.initial.ravel(), method="DOP853",
                     rtol=tol, atol=tol)
     assert sol.success
-    return sol.y[:, -1].reshape(fleet.n, 6)
+    return sol.y[:, -1].reshape(fleet.n, len(STATE_NAMES))
+
+
+def rk4_error_ratios(scenario, tol: float, cache) -> tuple[dict[float, float], list[float]]:
+    """Final-state errors of the C backend at dt = 0.1, 0.05, 0.025 against
+    :func:`reference_final` (``tol``), and the ratios of successive errors (16 for RK4)."""
+    from cpfkit.simulation.simulate import simulate
+
+    ref = reference_final(scenario, tol)
+    errors = {dt: float(np.max(np.abs(simulate(scenario.with_time(dt=dt), backend="c",
+                                               cache=cache).states[-1] - ref)))
+              for dt in (0.1, 0.05, 0.025)}
+    return errors, [errors[0.1] / errors[0.05], errors[0.05] / errors[0.025]]

@@ -41,7 +41,61 @@ def _scenario(old: str, new: str) -> str:
 #   kind "scenario": a scenario TOML (text or bytes), run through `cpfkit simulate` / `run`
 #   kind "graph.json" / "graph.toml": a graph file for `cpfkit eigen --graph`
 #   kind "argv": the argv itself (content unused)
+CIRCLE_1 = ('path = { type = "circle", center = [0.0, 0.0], radius = 2.0, direction = "ccw", '
+            'start_angle = -1.5707963267948966 }')
+
+
+def _curve(path: str, templates: str = "") -> str:
+    """BASE with robot 1 on ``path`` (and ``[paths]`` tables before the robots)."""
+    text = _scenario(CIRCLE_1, f"path = {path}")
+    return text.replace("[[robots]]", templates + "\n[[robots]]", 1) if templates else text
+
+
 SCENARIO_CASES = {
+    # ---- general paths (curves)
+    "curve-too-few-waypoints": (_curve('{ type = "waypoints", points = [[0.0, 0.0]] }'),
+                                ["robots[0].path.points must list at least 2 points, got 1"]),
+    "curve-too-few-closed": (_curve('{ type = "waypoints", points = [[0, 0], [1, 0]], '
+                                    'closed = true }'),
+                             ["robots[0].path.points must list at least 3 points, got 2"]),
+    "curve-repeated-point": (_curve('{ type = "waypoints", points = [[0, 0], [1, 2], [1, 2], '
+                                    '[3, 0]] }'),
+                             ["robots[0].path.points[2] must differ from "
+                              "robots[0].path.points[1]", "[1.0, 2.0] twice"]),
+    "curve-zero-length": (_curve('{ type = "bspline", degree = 4, knots = [0, 0, 0, 0, 0, 1, '
+                                 '1, 1, 1, 1], coefficients = [[2, 2], [2, 2], [2, 2], [2, 2], '
+                                 '[2, 2]] }'),
+                          ["robots[0].path must have a length > 0", "length 0 m"]),
+    "curve-nan-coordinate": (_curve('{ type = "waypoints", points = [[0, 0], [1, nan], '
+                                    '[2, 0]] }'),
+                             ["robots[0].path.points[1][1] must be finite", "nan"]),
+    "curve-inf-coordinate": (_curve('{ type = "waypoints", points = [[0, 0], [inf, 1]] }'),
+                             ["robots[0].path.points[1][0] must be finite", "inf"]),
+    "curve-degree-too-low": (_curve('{ type = "bspline", degree = 3, points = [[0, 0], [1, 1], '
+                                    '[2, 0], [3, 1]] }'),
+                             ["robots[0].path.degree must be >= 4 so that the path is C^3",
+                              "got 3"]),
+    "curve-scale-zero": (_curve('{ template = "eight", scale = 0.0 }',
+                                '[paths.eight]\ntype = "waypoints"\nclosed = true\n'
+                                'points = [[0, 0], [2, 1], [4, 0], [2, -1]]\n'),
+                         ["robots[0].path.scale must be > 0, got 0.0"]),
+    "curve-scale-negative": (_curve('{ template = "eight", scale = -2 }',
+                                    '[paths.eight]\ntype = "waypoints"\nclosed = true\n'
+                                    'points = [[0, 0], [2, 1], [4, 0], [2, -1]]\n'),
+                             ["robots[0].path.scale must be > 0, got -2"]),
+    "curve-unknown-template": (_curve('{ template = "nine" }'),
+                               ["robots[0].path.template must name a table [paths.NAME]",
+                                "got 'nine'"]),
+    "curve-template-bad-type": (_curve('{ template = "eight" }',
+                                       '[paths.eight]\ntype = "circle"\n'),
+                                ["paths.eight.type must be one of 'waypoints', 'bspline', "
+                                 "'composite'",
+                                 "got 'circle'"]),
+    # the quartic ((t - 1/2)^2, (t - 1/2)^3) in Bernstein form: q'(1/2) = 0
+    "curve-cusp": (_curve('{ type = "bspline", degree = 4, knots = [0, 0, 0, 0, 0, 1, 1, 1, 1, '
+                          '1], coefficients = [[0.25, -0.125], [0.0, 0.0625], '
+                          '[-0.08333333333333333, 0.0], [0.0, -0.0625], [0.25, 0.125]] }'),
+                   ["robots[0].path must be a regular curve", "a cusp"]),
     # ---- encodings
     "enc-scenario-latin1": (("# caf\xe9\n" + BASE).encode("latin-1"),
                             ["not UTF-8", "byte 0xe9 at offset 5"]),

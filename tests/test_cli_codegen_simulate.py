@@ -26,9 +26,9 @@ dt = 0.01
 duration = 2.0
 """
 
-EXPECTED_CSV_HEADER = ("t,x_1,y_1,psi_1,v_1,r_1,s_1,xi_1,xe_1,ye_1,psie_1,F_1,N_1,"
-                       "x_2,y_2,psi_2,v_2,r_2,s_2,xi_2,xe_2,ye_2,psie_2,F_2,N_2,"
-                       "x_3,y_3,psi_3,v_3,r_3,s_3,xi_3,xe_3,ye_3,psie_3,F_3,N_3")
+EXPECTED_CSV_HEADER = ("t,x_1,y_1,psi_1,v_1,r_1,s_1,tau_1,xi_1,xe_1,ye_1,psie_1,F_1,N_1,"
+                       "x_2,y_2,psi_2,v_2,r_2,s_2,tau_2,xi_2,xe_2,ye_2,psie_2,F_2,N_2,"
+                       "x_3,y_3,psi_3,v_3,r_3,s_3,tau_3,xi_3,xe_3,ye_3,psie_3,F_3,N_3")
 
 
 @pytest.fixture(autouse=True)
@@ -91,7 +91,7 @@ def test_simulate_writes_csv_and_json(tmp_path, capsys):
     header = (out / "trajectory.csv").read_text().splitlines()[0]
     assert header == EXPECTED_CSV_HEADER == ",".join(trajectory_columns(3))
     data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
-    assert data.shape == (1001, 37) and data[-1, 0] == pytest.approx(10.0)
+    assert data.shape == (1001, 40) and data[-1, 0] == pytest.approx(10.0)
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) >= {"final_errors", "speed_crossings", "wall_time_s"}
     assert summary["backend"] == "c" and summary["steps"] == 1000

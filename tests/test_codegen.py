@@ -70,7 +70,7 @@ def test_input_hash_changes_with_every_input(fleet):
 
 def test_generated_code_does_not_depend_on_the_fleet(fleet):
     """Fleet size enters only cpf_scenario.*: the controller is the same for any n."""
-    big = FleetData(paths=np.tile(fleet.paths[:1], (50, 1)), initial=np.zeros((50, 6)),
+    big = FleetData(paths=np.tile(fleet.paths[:1], (50, 1)), initial=np.zeros((50, 7)),
                     gains=fleet.gains, leader=fleet.leader,
                     neighbours=[[(i + 1) % 50] for i in range(50)], dt=0.1, steps=3)
     a, b = generate_package(fleet), generate_package(big)
@@ -142,7 +142,7 @@ def test_controller_force_is_the_coordination_law():
     """F = -a (v - R v_L) - b R lxi + R v_L_dot (eqs. 8, 9, 18), numbers by hand."""
     rng = np.random.default_rng(3)
     for _ in range(20):
-        state = rng.uniform(-2, 2, 6)
+        state = rng.uniform(-2, 2, 7)
         R = rng.uniform(0.5, 5)
         path = [0.0, 0.0, 0.0, 1 / R, R]
         gains = [1, 0.5, 1, 1, 0.5, *rng.uniform(0.1, 3, 2)]
@@ -159,7 +159,7 @@ def test_controller_force_is_the_coordination_law():
 
 def test_rhs_is_unicycle_and_dynamics():
     f = robot_functions()
-    args = ([0.3, -0.2, 0.7, 1.3, 0.4, 2.0], [0, 0, 0.1, 0.25, 4.0], [1, 0.8, 1, 2, 0.5, 2, 1],
+    args = ([0.3, -0.2, 0.7, 1.3, 0.4, 2.0, 2.0], [0, 0, 0.1, 0.25, 4.0], [1, 0.8, 1, 2, 0.5, 2, 1],
             [0.1, 0.0], 0.05)
     rate = np.asarray(f["rhs"](*args)).ravel()
     control, _ = f["controller"](*args)
@@ -167,7 +167,8 @@ def test_rhs_is_unicycle_and_dynamics():
     assert rate[0] == pytest.approx(1.3 * math.cos(0.7))
     assert rate[1] == pytest.approx(1.3 * math.sin(0.7))
     assert rate[2] == pytest.approx(0.4)
-    np.testing.assert_allclose(rate[3:], control, rtol=1e-15)
+    np.testing.assert_allclose(rate[3:6], control, rtol=1e-15)
+    assert rate[6] == rate[5]  # tau moves with s on lines and circles (|q'| = 1)
 
 
 def test_rhs_heading_from_the_frame_is_cos_and_sin_of_psi():
@@ -180,7 +181,7 @@ def test_rhs_heading_from_the_frame_is_cos_and_sin_of_psi():
     v = rng.uniform(-2, 2, count)
     kappa = rng.choice([0.0, 0.5, -0.25], count)
     f = robot_functions()["rhs"].map(count)
-    state = np.vstack([rng.uniform(-5, 5, (2, count)), psi, v, rng.uniform(-1, 1, count), s])
+    state = np.vstack([rng.uniform(-5, 5, (2, count)), psi, v, rng.uniform(-1, 1, count), s, s])
     path = np.vstack([np.zeros((2, count)), rng.uniform(-3, 3, count), kappa,
                       np.where(kappa == 0, 1.0, 1 / np.maximum(np.abs(kappa), 1e-9))])
     gains = np.tile([[1, 0.8, 1, 2, 0.5, 2, 1]], (count, 1)).T
@@ -197,7 +198,7 @@ def test_rk4_step_has_fifth_order_local_error():
 
 def test_generated_rk4_equals_rk4_of_generated_rhs():
     f = robot_functions()
-    args = [ca.DM([0.1, -0.5, 0.2, 0.8, 0.0, 0.3]), ca.DM([0, 0, 0, 0.5, 2]),
+    args = [ca.DM([0.1, -0.5, 0.2, 0.8, 0.0, 0.3, 0.3]), ca.DM([0, 0, 0, 0.5, 2]),
             ca.DM([1, 0.8, 1, 2, 0.5, 2, 1]), ca.DM([0.1, 0]), 0.02]
     ref = rk4_step(lambda y: f["rhs"](y, *args[1:]), args[0], 0.05)
     np.testing.assert_allclose(np.asarray(f["rk4"](*args, 0.05)), np.asarray(ref), rtol=1e-14)
@@ -208,7 +209,7 @@ def test_generated_rk4_equals_rk4_of_generated_rhs():
 def test_no_nan_at_edges(v, y_e):
     """sign(0), y_e = 0 with psi_e = sigma = 0, huge |y_e|: every output finite."""
     f = robot_functions()
-    state = [0.0, y_e, 0.0, v, 0.0, 0.0]
+    state = [0.0, y_e, 0.0, v, 0.0, 0.0, 0.0]
     for path in ([0, 0, 0, 0, 1], [0, 0, 0, 0.5, 2]):
         out = f["controller"](state, path, [1, 1.0, 1, 2, 0.5, 2, 1], [0.1, 0], 0.0)
         assert all(np.all(np.isfinite(np.asarray(o))) for o in out)
@@ -222,13 +223,13 @@ def test_path_vector():
 
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"paths": [[0, 0, 0, 0]]}, r"fleet.paths must have shape \(1, 5\)"),
-    ({"initial": [[0, 0, 0, float("nan"), 0, 0]]}, "fleet.initial must be finite"),
+    ({"initial": [[0, 0, 0, float("nan"), 0, 0, 0]]}, "fleet.initial must be finite"),
     ({"neighbours": [[0]]}, r"fleet.neighbours\[0\] must hold indices"),
     ({"dt": 0.0}, "fleet.dt must be finite and > 0"),
     ({"steps": -1}, "fleet.steps must be an integer >= 0"),
 ])
 def test_fleet_data_validation(kwargs, match):
-    base = {"paths": [[0, 0, 0, 0, 1]], "initial": [[0] * 6], "gains": [1] * 7,
+    base = {"paths": [[0, 0, 0, 0, 1]], "initial": [[0] * 7], "gains": [1] * 7,
             "leader": [0.1, 0], "neighbours": [[]], "dt": 0.1, "steps": 1}
     with pytest.raises(ScenarioError, match=match):
         FleetData(**{**base, **kwargs})

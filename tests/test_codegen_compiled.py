@@ -50,6 +50,7 @@ def random_inputs(seed: int = 7, count: int = 12_000) -> dict[str, np.ndarray]:
     state = np.column_stack([rng.uniform(-10, 10, count), rng.uniform(-10, 10, count),
                              rng.uniform(-10, 10, count), rng.uniform(-2, 2, count),
                              rng.uniform(-3, 3, count), rng.uniform(-20, 20, count)])
+    state = np.column_stack([state, state[:, 5]])  # tau = s on lines and circles
     radius = rng.uniform(0.5, 10, count)
     kind = rng.integers(0, 3, count)  # 0 line, 1 ccw circle, 2 cw circle
     kappa = np.where(kind == 0, 0.0, np.where(kind == 1, 1.0, -1.0) / radius)
@@ -102,7 +103,7 @@ def c_outputs(lib, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The compiled API called once per input row through ctypes."""
     count = inputs["lxi"].size
     out = {"control": np.empty((count, 3)), "diagnostics": np.empty((count, 5)),
-           "rate": np.empty((count, 6)), "next": np.empty((count, 6)), "xi": np.empty((count, 1))}
+           "rate": np.empty((count, 7)), "next": np.empty((count, 7)), "xi": np.empty((count, 1))}
     ctrl, diag, rate, nxt = lib.Control(), lib.Diagnostics(), lib.State(), lib.State()
     by = ctypes.byref
     for k in range(count):
@@ -136,7 +137,7 @@ def test_inputs_cover_the_edge_cases(inputs):
     diag = reference(inputs)["diagnostics"]
     y_e, psi_e = diag[:, 1], diag[:, 2]
     sig = evaluate(controller_function(), **{n: v for n, v in zip(
-        ("x", "y", "psi", "v", "r", "s"), inputs["state"].T, strict=True)},
+        ("x", "y", "psi", "v", "r", "s"), inputs["state"][:, :6].T, strict=True)},
         **{n: v for n, v in zip(("x0", "y0", "h0", "kappa"), inputs["path"][:, :4].T,
                                 strict=True)},
         F=0.0, **{n: v for n, v in zip(("k1", "k2", "k3", "k4", "eps0"),
@@ -198,11 +199,11 @@ def test_float_fleet_tracks_the_double_fleet(lib_double, lib_float):
     traj = {}
     for lib in (lib_double, lib_float):
         states = np.array(fleet.initial, dtype=lib.dtype)
-        out = np.empty((fleet.steps, fleet.n, 6), dtype=lib.dtype)
+        out = np.empty((fleet.steps, fleet.n, 7), dtype=lib.dtype)
         lib.run(fleet, states, fleet.steps, out)
         traj[lib.precision] = out.astype(float)
     diff = np.abs(traj["float"] - traj["double"])
-    print("float vs double fleet, max |diff| of x, y, psi, v, r, s:", diff.max(axis=(0, 1)))
+    print("float vs double fleet, max |diff| of x, y, psi, v, r, s, tau:", diff.max(axis=(0, 1)))
     assert np.all(np.isfinite(traj["float"]))
     assert diff[:, :, :2].max() <= 5e-3  # positions [m] over 200 s
 

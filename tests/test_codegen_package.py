@@ -60,7 +60,7 @@ def test_make_from_a_clean_directory(package_dir, tmp_path):
     subprocess.run(["./cpf_example", "out.csv"], cwd=d, check=True, capture_output=True)
     header, data = _read_csv(d / "out.csv")
     assert header == trajectory_columns(3)
-    assert data.shape == (5001, 37)
+    assert data.shape == (5001, 40)
 
 
 def test_cmake_from_a_clean_directory(package_dir, tmp_path):

@@ -47,7 +47,7 @@ def test_keyword_construction_with_default_gains():
         == (2.0, 1.0)
     assert isinstance(scenario.graph, cpf.Digraph)
     assert scenario.graph.edge_list() == [(1, 2), (2, 1)]
-    assert scenario.robots[0].initial == (-1.0, 0.5, 0.1, 0.4, 0.0, 0.0)
+    assert scenario.robots[0].initial == (-1.0, 0.5, 0.1, 0.4, 0.0, 0.0, 0.0)
     assert (scenario.dt, scenario.steps) == (0.01, 1000)
 
 
@@ -57,7 +57,7 @@ def _one_robot():
 
 @pytest.mark.parametrize(("build", "error", "message"), [
     (lambda: cpf.Robot("circle", x=0, y=0, psi=0, v=1), cpf.ScenarioError,
-     r"^robot.path must be a Line or a Circle, got 'circle'$"),
+     r"^robot.path must be a Line, a Circle or a CurvePath, got 'circle'$"),
     (lambda: cpf.Robot(cpf.Line(), x=0, y=float("nan"), psi=0, v=1), cpf.ScenarioError,
      r"^robot.y must be finite, got nan$"),
     (lambda: cpf.Robot(cpf.Line(), x=0, y=0, psi=0), TypeError,
@@ -117,7 +117,7 @@ def test_simulation_result_repr_and_table(short):
                            "steps of 0.01 s (c)")
     assert "not settled" in text and len(text) < 300
     names, table = short.table()
-    assert names[:3] == ["t", "x_1", "y_1"] and table.shape == (201, 37)
+    assert names[:3] == ["t", "x_1", "y_1"] and table.shape == (201, 40)
 
 
 def test_to_pandas_is_the_table(short):

@@ -54,7 +54,7 @@ def default_run(tmp_path_factory, build_cache):
 def test_the_default_design_holds(default_run):
     result, out, _ = default_run
     assert result.ok and result.exit_code == 0 and result.failures == ()
-    assert all(c.passed for c in result.claims) and len(result.claims) == 12
+    assert all(c.passed for c in result.claims) and len(result.claims) == 13
     assert result.eigen.coordinated
     for name in ("report.md", "report.html", "summary.json", "trajectory.csv"):
         assert (out / name).is_file()
@@ -97,7 +97,10 @@ def test_the_eigen_report_is_that_of_cpfkit_eigen(default_run, capsys):
     code = main(["eigen", "--edges", "1:2,2:3,3:1", "-a", "2", "-b", "1", "--radii", "2,3,4",
                  "--exact", "--link-failures", "--format", "json"])
     assert code == 0
-    assert json.loads(capsys.readouterr().out) == summary["eigen"]
+    # the run knows the paths too: whether Proposition 2 covers the formation over them
+    formation = summary["eigen"].pop("formation")
+    assert formation["covered"] is True and "lines and circles" in formation["reason"]
+    assert json.loads(capsys.readouterr().out) == {**summary["eigen"], "formation": None}
 
 
 def test_the_simulation_is_that_of_cpfkit_simulate(default_run, tmp_path, build_cache,
@@ -251,7 +254,8 @@ def test_a_graph_without_a_globally_reachable_vertex_names_its_sink_components(
     assert abs(gap[-1]) > 1.0 and abs(gap[-1] - gap[-1000]) < 1e-9
 
 
-@pytest.mark.parametrize("name", ["triangle", "inline5"])
+@pytest.mark.parametrize("name", ["triangle", "inline5", "figure_eight", "lawnmower",
+                                  "racetrack"])
 def test_converging_examples_hold(name, default_run, build_cache):
     """These use the default gains k1..k4, eps0, so the claims of the default run are theirs."""
     scenario = load_scenario(EXAMPLES / f"{name}.toml")
@@ -264,19 +268,32 @@ def test_converging_examples_hold(name, default_run, build_cache):
                                  simulation=simulation)
     assert result.failures == ()
     summary = simulation.summary()
-    assert summary["final_errors"]["max_abs_coordination_error"] < 1e-6
-    assert max(abs(y) for y in summary["final_errors"]["y_e"]) < 1e-6
-    np.testing.assert_allclose(simulation.series("v")[-1], simulation.speed_targets(), atol=1e-6)
+    # N jumps at the joints of the racetrack's transitions: each RK4 step across one leaves an
+    # O(dt) error that decays (see test_curves); the C^3 paths settle to 1e-10.
+    tol = 1e-5 if name == "racetrack" else 1e-6
+    assert summary["final_errors"]["max_abs_coordination_error"] < tol
+    assert max(abs(y) for y in summary["final_errors"]["y_e"]) < tol
+    np.testing.assert_allclose(simulation.series("v")[-1], simulation.speed_targets(), atol=tol)
     if name == "inline5":
         edges = scenario.graph.edge_list()
         assert not any((j, i) in edges for i, j in edges)  # no bidirectional link
         x, y = simulation.series("x")[-1], simulation.series("y")[-1]
         angles = np.arctan2(y, x)
         assert np.ptp(angles) < 1e-6  # in line: one ray from the centre
-    else:
+    elif name == "triangle":
         x = simulation.series("x")[-1]
         assert x[0] - x[1] == pytest.approx(4.0, abs=1e-6)  # robot 1 leads by 4 m
         assert x[1] == pytest.approx(x[2], abs=1e-6)
+    elif name == "racetrack":  # copies scaled by 1 and 1.4 about the centre (6, 2.5663)
+        x, y = simulation.series("x")[-1], simulation.series("y")[-1]
+        np.testing.assert_allclose(x[1] - 6.0, 1.4 * (x[0] - 6.0), atol=1e-4)
+        np.testing.assert_allclose(y[1] - 2.5663, 1.4 * (y[0] - 2.5663), atol=1e-4)
+    else:  # translated copies of one curve: the robots keep the translations between them
+        assert scenario.formation.covered
+        x, y = simulation.series("x")[-1], simulation.series("y")[-1]
+        step = 6.0 if name == "figure_eight" else 1.0
+        np.testing.assert_allclose(np.diff(x), 0.0, atol=1e-6)
+        np.testing.assert_allclose(np.diff(y), step, atol=1e-6)
 
 
 # ----------------------------------------------------------------------------- contract
@@ -423,7 +440,7 @@ def test_a_failing_claim_fails_the_run_and_is_named(tmp_path, default_run, given
     result = run(None, tmp_path / "o", figure_format="svg")
     assert result.exit_code == 1 and result.failures == ("claims fail: V1",)
     md = (tmp_path / "o" / "report.md").read_text()
-    assert "| V1 | (5), (6) | exact+sampled | NO |" in md and "11 of 12 claims hold" in md
+    assert "| V1 | (5), (6) | exact+sampled | NO |" in md and "12 of 13 claims hold" in md
     assert "the claims are checked in this process after the other stages" in md
     html = (tmp_path / "o" / "report.html").read_text()
     assert check_self_contained_html(html) == len(FIGURES)
@@ -436,7 +453,7 @@ def test_pdf_figures_are_linked_and_embedded_as_png(tmp_path, given_claims, caps
     code, stdout, _ = _run_cli(["--out", str(tmp_path / "o"), "--figure-format", "pdf"],
                                capsys)
     assert code == 0
-    assert stdout.splitlines()[0].startswith("verdict: the design holds: all 12 claims hold")
+    assert stdout.splitlines()[0].startswith("verdict: the design holds: all 13 claims hold")
     assert stdout.splitlines()[1].startswith(f"report: {tmp_path / 'o' / 'report.html'}")
     out = tmp_path / "o"
     assert (out / "figures" / "fig4_paths.pdf").read_bytes().startswith(b"%PDF")

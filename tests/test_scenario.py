@@ -46,7 +46,7 @@ def test_default_scenario_is_section_iv():
 
 def test_parse_and_load_round_trip(tmp_path):
     s = parse_scenario(copy.deepcopy(GOOD))
-    assert s.robots[1].initial == (1.0, 2.0, 0.1, 0.2, 0.0, 0.0)  # r, s default to 0
+    assert s.robots[1].initial == (1.0, 2.0, 0.1, 0.2, 0.0, 0.0, 0.0)  # r, s default to 0
     assert s.robots[0].path.direction == "cw" and s.steps == 100
     assert s.neighbours() == ((1,), (0,))
     f = tmp_path / "s.toml"
@@ -112,7 +112,9 @@ def _mutate(path, value):
      r"robots\[0\].path.direction must be \"ccw\" or \"cw\""),
     (("robots", 0, "path", "center"), [0.0], r"robots\[0\].path.center must be a pair"),
     (("robots", 0, "path", "center"), [0.0, "a"], r"robots\[0\].path.center\[1\] must be"),
-    (("robots", 0, "path", "type"), "spline", r"robots\[0\].path.type must be \"circle\""),
+    (("robots", 0, "path", "type"), "spline",
+     r"robots\[0\].path.type must be one of 'circle', 'line', 'waypoints', 'bspline', "
+     r"'composite'"),
     (("robots", 0, "path", "heading"), 0.0, r"robots\[0\].path.heading is not a known key"),
     (("robots", 1, "path", "heading"), KeyError, r"robots\[1\].path.heading is required"),
     (("robots", 1, "path", "heading"), float("inf"), r"robots\[1\].path.heading must be finite"),

@@ -13,7 +13,7 @@ from cpfkit.errors import CodegenError, ScenarioError
 from cpfkit.simulation.backends import DivergenceError, laplacian_rows
 from cpfkit.simulation.scenario import default_scenario, parse_scenario
 from cpfkit.simulation.simulate import SpeedCrossing, simulate, speed_crossings
-from tests._scenarios import reference_final
+from tests._scenarios import reference_final, rk4_error_ratios
 
 #: Order test: lines and a circle, speeds > 0 and no sign change of y_e on [0, 1.6] s
 #: (phi_dot has |y_e| terms whose derivative jumps at y_e = 0, which would cap the order).
@@ -82,11 +82,7 @@ def test_rk4_observed_order_is_four(build_cache):
     assert fine.series("v").min() > 0  # speeds stay positive
     y_e = fine.series("y_e")
     assert np.all(np.sign(y_e) == np.sign(y_e[0]))  # no y_e = 0 crossing
-    ref = reference_final(scenario, 1e-12)
-    errors = {dt: float(np.max(np.abs(simulate(scenario.with_time(dt=dt), backend="c",
-                                               cache=build_cache).states[-1] - ref)))
-              for dt in (0.1, 0.05, 0.025)}
-    ratios = [errors[0.1] / errors[0.05], errors[0.05] / errors[0.025]]
+    errors, ratios = rk4_error_ratios(scenario, 1e-12, build_cache)
     print("RK4 errors vs solve_ivp:", errors, "ratios:", ratios)
     assert errors[0.025] > 1e-9  # well above the reference's own error
     for ratio in ratios:

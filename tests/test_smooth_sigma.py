@@ -110,7 +110,7 @@ def test_fleet_data_carries_and_checks_the_law():
         dataclasses.replace(fleet, gains=[1, 0.8, 1, 2, 0.05, 2, 1])
     with pytest.raises(ScenarioError, match=r"fleet.law must be a PathFollowingLaw"):
         dataclasses.replace(fleet, law=None)
-    assert isinstance(FleetData(paths=[[0, 0, 0, 0, 1]], initial=[[0] * 6], gains=[1] * 7,
+    assert isinstance(FleetData(paths=[[0, 0, 0, 0, 1]], initial=[[0] * 7], gains=[1] * 7,
                                 leader=[0.1, 0], neighbours=[[]], dt=0.1, steps=1).law,
                       PathFollowingLaw)
 
@@ -154,7 +154,7 @@ def test_smooth_torque_is_continuous_where_the_papers_jumps():
 def test_smooth_robot_model_has_no_nan(y_e, v):
     f = robot_functions(SmoothSigmaLaw(0.05))
     for path in ([0, 0, 0, 0, 1], [0, 0, 0, 0.5, 2]):
-        out = f["controller"]([0.0, y_e, 0.0, v, 0.0, 0.0], path, [1, 1.0, 1, 2, 0.5, 2, 1],
+        out = f["controller"]([0.0, y_e, 0.0, v, 0.0, 0.0, 0.0], path, [1, 1.0, 1, 2, 0.5, 2, 1],
                               [0.1, 0], 0.0)
         assert all(np.all(np.isfinite(np.asarray(o))) for o in out), (y_e, v, path)
 

@@ -27,6 +27,11 @@ from typing import Any
 #: Public name -> module that defines it.
 _EXPORTS = {
     "Circle": "cpfkit.symbolic.path",
+    "CompositeCurve": "cpfkit.symbolic.composite",
+    "CurvePath": "cpfkit.symbolic.curve",
+    "ExpressionCurve": "cpfkit.symbolic.curve",
+    "Piece": "cpfkit.symbolic.composite",
+    "SplineCurve": "cpfkit.symbolic.spline",
     "ClaimError": "cpfkit.verification.registry",
     "CodegenError": "cpfkit.errors",
     "CoordinationGains": "cpfkit.coordination.gains",
@@ -53,6 +58,7 @@ _EXPORTS = {
     "run": "cpfkit.reports.run",
     "run_claims": "cpfkit.verification.registry",
     "simulate": "cpfkit.simulation.simulate",
+    "waypoint_curve": "cpfkit.symbolic.spline",
 }
 
 __all__ = [*sorted(_EXPORTS), "__version__"]

@@ -35,7 +35,10 @@ conventions:
   path to it.
   Path frame {T}: x_e along the tangent, y_e to its left, psi_e = psi - psi_T
   wrapped to (-pi, pi]. Circles: c_c = +1/R counter-clockwise, -1/R clockwise,
-  xi = s/R; lines: c_c = 0, xi = s. Units: m, s, rad; m = I = 1.
+  xi = s/R; lines: c_c = 0, xi = s. Curves q(tau) (waypoints, bspline,
+  composite): psi_T = atan2(y', x'), c_c = (x'y'' - y'x'')/|q'|^3, tau moves at
+  s_dot/|q'|; a copy translated by (dx, dy) has R = 1, scaled by c has R = c.
+  Units: m, s, rad; m = I = 1.
   The leader speed v_L is the rate of xi (rad/s on circles, m/s on lines).
 """
 

@@ -16,7 +16,7 @@ DESCRIPTION = """\
 Simulate a scenario (default: the built-in Section IV scenario) with
 fixed-step classical RK4 of the coupled fleet, and write to --out:
   trajectory.csv  columns t, then for each robot i (1-based)
-                  x_i, y_i, psi_i, v_i, r_i, s_i, xi_i, xe_i, ye_i, psie_i, F_i, N_i
+                  x_i, y_i, psi_i, v_i, r_i, s_i, tau_i, xi_i, xe_i, ye_i, psie_i, F_i, N_i
   summary.json    final errors, crossings of v = 0, wall time.
 --backend c (default) compiles the generated C once (cached by hash in
 $CPFKIT_CACHE_DIR or ~/.cache/cpfkit) and runs it; --backend casadi runs the

@@ -11,12 +11,12 @@ import numpy as np
 
 from cpfkit.errors import CodegenError
 from cpfkit.symbolic.fleet import FleetData
+from cpfkit.symbolic.path_family import ARC, PathFamily
 from cpfkit.symbolic.robot import (
     CONTROL_NAMES,
     DIAGNOSTIC_NAMES,
     LEADER_NAMES,
     LYAPUNOV_NAMES,
-    PATH_NAMES,
     ROBOT_GAIN_NAMES,
     STATE_NAMES,
 )
@@ -81,15 +81,15 @@ class CLibrary:
         return FleetSession(self, data)
 
     def run(self, data: FleetData, states: np.ndarray, steps: int, out: np.ndarray) -> None:
-        """Advance ``states`` (n, 6), in place, by ``steps``; states after each step to ``out``."""
+        """Advance ``states`` (n, 7), in place, by ``steps``; states after each step to ``out``."""
         self.session(data).run(states, steps, out)
 
     def outputs(self, data: FleetData, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Controls (count, n, 3) and diagnostics (count, n, 5) at fleet states (count, n, 6)."""
+        """Controls (count, n, 3) and diagnostics (count, n, 5) at fleet states (count, n, 7)."""
         return self.session(data).outputs(states)
 
     def lyapunov(self, data: FleetData, states: np.ndarray) -> np.ndarray:
-        """V (5) and V2 (count, n, 2) at fleet states (count, n, 6), by ``cpf_fleet_lyapunov``."""
+        """V (5) and V2 (count, n, 2) at fleet states (count, n, 7), by ``cpf_fleet_lyapunov``."""
         return self.session(data).lyapunov(states)
 
 
@@ -112,18 +112,32 @@ class FleetSession:
         if rc != 0:
             raise CodegenError(f"{name} returned {rc}")
 
+    def _states(self, name: str, array: np.ndarray, count: int | None = None) -> None:
+        """Refuse a buffer that C would read or write past its end (wrong shape or dtype)."""
+        lead = array.shape[:-2] if count is None else (count,)
+        if array.dtype != self.library.dtype or array.shape[-2:] != (self.n, len(STATE_NAMES)) \
+                or len(lead) != (0 if count is None else 1) or (count is not None
+                                                               and array.shape[0] < count):
+            raise CodegenError(f"{name} must be {self.library.dtype} of shape "
+                               f"{'(' + str(count) + ', ' if count is not None else '('}"
+                               f"{self.n}, {len(STATE_NAMES)}), got {array.dtype} "
+                               f"{array.shape}")
+
     def run(self, states: np.ndarray, steps: int, out: np.ndarray) -> None:
-        """Advance ``states`` (n, 6), in place, by ``steps``; states after each step to ``out``."""
+        """Advance ``states`` (n, 7), in place, by ``steps``; states after each step to ``out``."""
         lib = self.library
+        self._states("states", states)
+        self._states("out", out, steps)
         self._check("cpf_fleet_run", lib.lib.cpf_fleet_run(
             ctypes.byref(self.fleet), self.dt, steps, _ptr(states, lib.State), self.work,
             _ptr(out, lib.State)))
 
     def outputs(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Controls (count, n, 3) and diagnostics (count, n, 5) at fleet states (count, n, 6)."""
+        """Controls (count, n, 3) and diagnostics (count, n, 5) at fleet states (count, n, 7)."""
         lib = self.library
         states = np.ascontiguousarray(states, dtype=lib.dtype)
         count = states.shape[0]
+        self._states("states", states, count)
         control = np.zeros((count, self.n, len(CONTROL_NAMES)), dtype=lib.dtype)
         diag = np.zeros((count, self.n, len(DIAGNOSTIC_NAMES)), dtype=lib.dtype)
         self._check("cpf_fleet_outputs", lib.lib.cpf_fleet_outputs(
@@ -132,10 +146,11 @@ class FleetSession:
         return control, diag
 
     def lyapunov(self, states: np.ndarray) -> np.ndarray:
-        """V (5) and V2 (count, n, 2) at fleet states (count, n, 6), by ``cpf_fleet_lyapunov``."""
+        """V (5) and V2 (count, n, 2) at fleet states (count, n, 7), by ``cpf_fleet_lyapunov``."""
         lib = self.library
         states = np.ascontiguousarray(states, dtype=lib.dtype)
         count = states.shape[0]
+        self._states("states", states, count)
         values = np.zeros((count, self.n, len(LYAPUNOV_NAMES)), dtype=lib.dtype)
         self._check("cpf_fleet_lyapunov", lib.lib.cpf_fleet_lyapunov(
             ctypes.byref(self.fleet), count, _ptr(states, lib.State), self.work,
@@ -149,7 +164,8 @@ def _ptr(array: np.ndarray, struct: Any) -> Any:
     return array.ctypes.data_as(ctypes.POINTER(struct))
 
 
-def load_library(path: str | Path, precision: str = "double") -> CLibrary:
+def load_library(path: str | Path, precision: str = "double", family: PathFamily = ARC
+                 ) -> CLibrary:
     """Load a library built by :func:`~cpfkit.codegen.build.build_library`.
 
     Parameters
@@ -158,6 +174,8 @@ def load_library(path: str | Path, precision: str = "double") -> CLibrary:
         The shared object.
     precision : {"double", "float"}
         The precision it was built with.
+    family : ArcFamily or CurveFamily, optional
+        The path family it was built for (the fields of ``cpf_path``).
 
     Returns
     -------
@@ -166,7 +184,7 @@ def load_library(path: str | Path, precision: str = "double") -> CLibrary:
     real = ctypes.c_float if precision == "float" else ctypes.c_double
     dtype = np.dtype(np.float32 if precision == "float" else np.float64)
     state = _struct("cpf_state", STATE_NAMES, real)
-    path_t = _struct("cpf_path", PATH_NAMES, real)
+    path_t = _struct("cpf_path", family.names, real)
     gains = _struct("cpf_gains", ROBOT_GAIN_NAMES, real)
     leader = _struct("cpf_leader", LEADER_NAMES, real)
     control = _struct("cpf_control", CONTROL_NAMES, real)

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 
 from cpfkit.codegen.package import CPackage, library_sources
 from cpfkit.errors import CodegenError
+from cpfkit.symbolic.path_family import ARC, PathFamily
 
 if TYPE_CHECKING:
     from cpfkit.symbolic.control_law import PathFollowingLaw
@@ -79,8 +80,8 @@ def _compiler_version(cc: str) -> str:
 
 
 def build_library(precision: str = "double", *, cache: str | Path | None = None,
-                  extra_flags: Sequence[str] = (), law: PathFollowingLaw | None = None
-                  ) -> Path:
+                  extra_flags: Sequence[str] = (), law: PathFollowingLaw | None = None,
+                  family: PathFamily = ARC) -> Path:
     """Compile the controller library of :func:`library_sources` to a shared object.
 
     Parameters
@@ -93,6 +94,9 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
         More compiler flags (e.g. sanitizers); part of the cache key.
     law : PathFollowingLaw, optional
         The law of the controller (default: the paper's); part of the cache key.
+    family : ArcFamily or CurveFamily, optional
+        The paths' family (default: lines and circles); its curves are part of
+        the sources, and so of the cache key.
 
     Returns
     -------
@@ -105,7 +109,7 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
     CodegenError
         If the compiler is missing or fails, or ``law`` is not a PathFollowingLaw.
     """
-    package: CPackage = library_sources(precision, law)  # type: ignore[arg-type]
+    package: CPackage = library_sources(precision, law, family)  # type: ignore[arg-type]
     cc = _compiler()
     flags = [*LIBRARY_FLAGS, *extra_flags]
     version = _compiler_version(cc)
@@ -115,7 +119,7 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
     key.update("\0".join([cc, *flags, version]).encode())
     root = Path(os.path.abspath(cache if cache is not None else cache_dir()))  # cwd=build below
     digest = key.hexdigest()[:KEY_HEX_DIGITS]
-    target = root / f"libcpf-{precision}-{package.law.sigma_kind}-{digest}.so"
+    target = root / f"libcpf-{precision}-{package.law.sigma_kind}-{family.kind}-{digest}.so"
     if target.is_file():
         if _intact(target):
             return target

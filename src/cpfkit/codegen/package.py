@@ -45,6 +45,7 @@ from cpfkit.symbolic.control_law import (
     law_options,
 )
 from cpfkit.symbolic.fleet import FleetData
+from cpfkit.symbolic.path_family import ARC, CurveFamily, PathFamily
 from cpfkit.symbolic.robot import robot_functions
 
 __all__ = ["PRECISIONS", "CPackage", "generate_package", "library_sources", "write_package"]
@@ -142,11 +143,12 @@ def _floatify(code: str) -> str:
     return _REAL_LITERAL.sub(lambda m: m.group(1) + "f", code)
 
 
-def _casadi_sources(precision: Precision, law: PathFollowingLaw) -> dict[str, str]:
+def _casadi_sources(precision: Precision, law: PathFollowingLaw, family: PathFamily
+                    ) -> dict[str, str]:
     real = "float" if precision == "float" else "double"
     gen = ca.CodeGenerator(GENERATED_NAME, {"with_header": True, "casadi_real": real,
                                             "casadi_int": "int", "verbose": False})
-    functions = robot_functions(law)
+    functions = robot_functions(law, family=family)
     for key in _FUNCTION_ORDER:
         gen.add(functions[key])
     with tempfile.TemporaryDirectory(prefix="cpfkit-gen-") as tmp:
@@ -206,7 +208,23 @@ def _law_text(law: PathFollowingLaw) -> str:
         "" if options["delta"] is None else f", delta {options['delta']!r}")
 
 
-def _config(precision: Precision, generator: str, digest: str, law: PathFollowingLaw) -> str:
+def _path_config(family: PathFamily) -> str:
+    """The path family's lines of ``cpf_config.h``: its kind and the fields of cpf_path."""
+    fields = " ".join(f"X({name})" for name in family.names)
+    if isinstance(family, CurveFamily):
+        kinds = ", ".join(f"{k}: {t.kind}{' (closed)' if t.closed else ''}"
+                          for k, t in enumerate(family.templates))
+        head = (f"/* Paths: copies (ox, oy) + scale * q_curve(tau) of {len(family.templates)} "
+                f"template curve(s), baked into cpf_gen.c ({kinds}). */\n"
+                f"#define CPF_PATH_CURVE 1\n#define CPF_PATH_CURVES {len(family.templates)}\n")
+    else:
+        head = ("/* Paths: lines and circles (x0, y0, h0, kappa, R), as run-time data. */\n"
+                "#define CPF_PATH_ARC 1\n")
+    return f"{head}#define CPF_PATH_FIELDS(X) {fields}\n"
+
+
+def _config(precision: Precision, generator: str, digest: str, law: PathFollowingLaw,
+            family: PathFamily) -> str:
     real = "float" if precision == "float" else "double"
     options = law_options(law)
     delta = ("" if options["delta"] is None else
@@ -220,7 +238,7 @@ def _config(precision: Precision, generator: str, digest: str, law: PathFollowin
         f"#define CPF_PRECISION_{precision.upper()} 1\n\n"
         f"/* Approach angle of the controller: {law_label(law)}. */\n"
         f"#define CPF_SIGMA \"{options['sigma']}\"\n"
-        f"#define CPF_SIGMA_{options['sigma'].upper()} 1\n{delta}\n"
+        f"#define CPF_SIGMA_{options['sigma'].upper()} 1\n{delta}\n{_path_config(family)}\n"
         f"#define CPF_GENERATOR \"{generator}; precision {precision}; {_law_text(law)}; "
         f"inputs sha256 {digest}\"\n"
         "\n#endif /* CPF_CONFIG_H */\n")
@@ -245,20 +263,21 @@ def _law_key(law: PathFollowingLaw) -> str:
     return f"{type(law).__module__}.{law!r}"
 
 
-def _package(precision: Precision, fleet: FleetData | None, law: PathFollowingLaw) -> CPackage:
+def _package(precision: Precision, fleet: FleetData | None, law: PathFollowingLaw,
+             family: PathFamily = ARC) -> CPackage:
     if precision not in PRECISIONS:
         raise CodegenError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     generator = f"cpfkit {__version__} (CasADi {ca.__version__})"
     templates = LIBRARY_TEMPLATES + (EXAMPLE_TEMPLATES if fleet is not None else ())
     sources = {name: _template(name) for name in templates}
     inputs = {"cpfkit": __version__, "casadi": ca.__version__, "precision": precision,
-              "law": _law_key(law),
+              "law": _law_key(law), "paths": family.describe(),
               "templates": {k: hashlib.sha256(v.encode()).hexdigest()
                             for k, v in sources.items()},
               "fleet": fleet.as_dict() if fleet is not None else None}
     digest = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
-    files = {**_casadi_sources(precision, law),
-             "cpf_config.h": _config(precision, generator, digest, law), **sources}
+    files = {**_casadi_sources(precision, law, family),
+             "cpf_config.h": _config(precision, generator, digest, law, family), **sources}
     if fleet is not None:
         files.update(_scenario_sources(fleet, precision))
     files = {name: _banner(name, generator, precision, digest, law) + files[name]
@@ -275,8 +294,8 @@ def _checked_law(law: PathFollowingLaw | None) -> PathFollowingLaw:
     return law
 
 
-def library_sources(precision: Precision = "double", law: PathFollowingLaw | None = None
-                    ) -> CPackage:
+def library_sources(precision: Precision = "double", law: PathFollowingLaw | None = None,
+                    family: PathFamily = ARC) -> CPackage:
     """Files of the controller library alone: ``cpf_gen.[ch]``, ``cpf_config.h``, ``cpf.[ch]``.
 
     Parameters
@@ -286,12 +305,16 @@ def library_sources(precision: Precision = "double", law: PathFollowingLaw | Non
     law : PathFollowingLaw, optional
         The law baked into the controller (default: the paper's,
         ``PathFollowingLaw()``; ``SmoothSigmaLaw(width)`` for the smooth sigma).
+    family : ArcFamily or CurveFamily, optional
+        The paths' family (default: lines and circles, whose geometry is run-time
+        data); a :class:`~cpfkit.symbolic.path_family.CurveFamily` bakes its
+        template curves in, as constant arrays.
 
     Returns
     -------
     CPackage
-        Cached per precision and law: the result is immutable and depends on
-        nothing else.
+        Cached per precision, law and family: the result is immutable and depends
+        on nothing else.
 
     Raises
     ------
@@ -300,13 +323,14 @@ def library_sources(precision: Precision = "double", law: PathFollowingLaw | Non
     """
     law = _checked_law(law)
     if is_cacheable(law):
-        return _cached_library_sources(precision, law)
-    return _package(precision, None, law)
+        return _cached_library_sources(precision, law, family)
+    return _package(precision, None, law, family)
 
 
 @lru_cache(maxsize=LAW_CACHE_SIZE)
-def _cached_library_sources(precision: Precision, law: PathFollowingLaw) -> CPackage:
-    return _package(precision, None, law)
+def _cached_library_sources(precision: Precision, law: PathFollowingLaw, family: PathFamily
+                            ) -> CPackage:
+    return _package(precision, None, law, family)
 
 
 def generate_package(fleet: FleetData | Any, precision: Precision = "double", *,
@@ -347,7 +371,7 @@ def generate_package(fleet: FleetData | Any, precision: Precision = "double", *,
         fleet = to_fleet()
     if law is not None:
         fleet = replace(fleet, law=_checked_law(law))
-    return _package(precision, fleet, fleet.law)
+    return _package(precision, fleet, fleet.law, fleet.family)
 
 
 def write_package(package: CPackage, directory: str | Path) -> list[Path]:

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -46,6 +46,9 @@ from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import LinLemma, globally_reachable_vertices, lin_lemma_check
 from cpfkit.graph.spectrum import l11_eigenvalues, laplacian_spectrum
 from cpfkit.limits import DENSE_CHECK_MAX_VEHICLES
+
+if TYPE_CHECKING:
+    from cpfkit.symbolic.path_family import FormationCoverage
 
 __all__ = ["DENSE_CHECK_MAX_VEHICLES", "DenseCheck", "EigenReport", "eigen_report",
            "matched_deviation"]
@@ -132,6 +135,9 @@ class EigenReport:
         Only when requested.
     link_failures : LinkFailureReport or None
         Only when requested.
+    formation : FormationCoverage or None
+        Whether the paths keep C = diag(1/R_i) constant, so that Proposition 2
+        covers the formation (given with a scenario; None for a bare graph).
     """
 
     graph: Digraph
@@ -151,6 +157,7 @@ class EigenReport:
     dense_check: DenseCheck | None
     exact: ExactCertificate | None
     link_failures: LinkFailureReport | None
+    formation: FormationCoverage | None = None
 
     @property
     def n(self) -> int:
@@ -210,7 +217,8 @@ class EigenReport:
 
 
 def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | None = None,
-                 exact: bool = False, link_failures: bool = False) -> EigenReport:
+                 exact: bool = False, link_failures: bool = False,
+                 formation: FormationCoverage | None = None) -> EigenReport:
     """Analyse coordination over ``graph`` with gains ``a``, ``b`` (Proposition 2).
 
     Parameters
@@ -225,6 +233,9 @@ def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | N
         Add the exact Hurwitz certificate (:mod:`cpfkit.coordination.certificate`).
     link_failures : bool, optional
         Add the single-link-failure analysis.
+    formation : FormationCoverage, optional
+        What the paths of a scenario mean for Proposition 2
+        (:attr:`~cpfkit.simulation.scenario.Scenario.formation`), to be reported.
 
     Returns
     -------
@@ -286,4 +297,5 @@ def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | N
         dense_check=dense,
         exact=exact_certificate(graph, gains, R) if exact else None,
         link_failures=(link_failure_report(graph, gains.a, gains.b, spectrum)
-                       if link_failures else None))
+                       if link_failures else None),
+        formation=formation)

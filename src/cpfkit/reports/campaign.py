@@ -29,9 +29,9 @@ from cpfkit.simulation.run_check import (
     REFINE_FACTOR,
     RunRecord,
 )
-from cpfkit.simulation.scenario import Scenario
+from cpfkit.simulation.scenario import ROBOT_STATE_KEYS, Scenario
 from cpfkit.symbolic.control_law import law_options
-from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES, STATE_NAMES
+from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
 
 __all__ = ["OUTCOME_TEXT", "PERCENTILES", "campaign_summary", "format_campaign",
            "replay_summary", "run_row", "runs_columns", "runs_csv", "runs_table", "summary_json",
@@ -67,7 +67,7 @@ def runs_columns(n: int, gains: tuple[str, ...], drops: bool) -> list[str]:
     >>> runs_columns(1, ("k1",), False)[:8]
     ['run', 'x_1', 'y_1', 'psi_1', 'v_1', 'r_1', 's_1', 'k1']
     """
-    return (["run"] + [f"{k}_{i + 1}" for i in range(n) for k in STATE_NAMES] + list(gains)
+    return (["run"] + [f"{k}_{i + 1}" for i in range(n) for k in ROBOT_STATE_KEYS] + list(gains)
             + (["dropped"] if drops else []) + list(_RECORD_COLUMNS))
 
 
@@ -252,7 +252,7 @@ def replay_summary(draw: RunDraw, record: RunRecord, scenario_name: str, seed: i
                    ) -> dict[str, Any]:
     """The ``summary.json`` of ``--replay``: the run's draw and record."""
     return {"scenario": scenario_name, "seed": seed, "run": record.run,
-            "draw": {"initial": [dict(zip(STATE_NAMES, s, strict=True)) for s in draw.initial],
+            "draw": {"initial": [dict(zip(ROBOT_STATE_KEYS, s, strict=True)) for s in draw.initial],
                      "gains": draw.gains, "dropped": [list(e) for e in draw.dropped]},
             "record": _record(record), "failed": record.outcome in FAILURES,
             "outcome_text": OUTCOME_TEXT[record.outcome]}

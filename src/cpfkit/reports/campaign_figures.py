@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from cpfkit.reports.figures import (
     CIRCLE_POINTS,
     path_points,
+    path_span,
     plot_lyapunov,
     plot_overview,
     robot_color,
@@ -26,6 +27,7 @@ from cpfkit.reports.figures import (
 from cpfkit.reports.run_report import ReportFigure
 from cpfkit.simulation.campaign import CampaignResult
 from cpfkit.simulation.simulate import SimulationResult
+from cpfkit.symbolic.curve import CurvePath
 from cpfkit.symbolic.path import Circle
 
 __all__ = ["campaign_figures", "plot_settling_histogram", "plot_starts", "replay_figures"]
@@ -38,6 +40,8 @@ _LINE_REACH = 20.0
 def _path_xy(path: Any, reach: float) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(path, Circle):
         s = np.linspace(0.0, 2 * np.pi * path.radius, CIRCLE_POINTS)
+    elif isinstance(path, CurvePath):
+        s = path_span(path, np.array([path.parameter_at(0.0)]), reach)
     else:
         s = np.linspace(-reach, reach, 2)
     return path_points(path, s)

@@ -156,7 +156,9 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
     ``holds``), ``b_max``, ``a_min``, ``hurwitz``, ``spectral_abscissa``; then
     ``gains``, ``radii``, ``coordinated``, ``sink_components``, ``sink_sets``
     (the 1-based vertices of each sink component), ``tightness``
-    and ``dense_check`` (``null`` when not computed); ``exact_certificate`` and
+    and ``dense_check`` (``null`` when not computed), ``formation`` (``covered``
+    and ``reason``: whether Proposition 2 covers the formation over the paths,
+    ``null`` without a scenario); ``exact_certificate`` and
     ``link_failures`` only when requested.
     """
     c = report.condition17
@@ -178,6 +180,8 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
         "sink_sets": [list(members) for members in report.sink_sets],
         "tightness": None,
         "dense_check": None,
+        "formation": (None if report.formation is None else
+                      {"covered": report.formation.covered, "reason": report.formation.reason}),
     }
     t = report.tightness
     if t is not None:
@@ -369,6 +373,14 @@ def sink_sets_text(report: EigenReport, limit: int = SINK_SETS_LISTED) -> str:
     return text + (f" and {len(sets) - limit} more" if len(sets) > limit else "")
 
 
+def formation_text(report: EigenReport) -> str:
+    """One sentence on whether Proposition 2 covers the formation over the scenario's paths."""
+    f = report.formation
+    if f is None:
+        return ""
+    return ("paths: " if f.covered else "paths: NOT COVERED, ") + f.reason
+
+
 def eigen_verdict(report: EigenReport, exit_code: bool = True) -> str:
     """The verdict line of ``cpfkit eigen``, with its exit code unless ``exit_code`` is False."""
     c = report.condition17
@@ -456,7 +468,8 @@ def eigen_layout(report: EigenReport) -> ReportLayout:
         lines=(("edges i:j (vehicle i receives from j)",
                 _edges(edges) if len(edges) <= EDGES_LISTED_MAX else f"{len(edges)} edges"),),
         blocks=((_laplacian_matrix(report),) if g.n <= SHOW_ALL_MAX else ())
-        + (Table(("quantity", "value"), tuple(summary_rows(report))),))
+        + (Table(("quantity", "value"), tuple(summary_rows(report))),),
+        notes=(() if report.formation is None else (formation_text(report),)))
     rows, hidden = eigenvalue_rows(report)
     sections = [opening, Section(
         "Eigenvalues", "mu in sigma(L); lambda_1,2 roots of lambda^2 + a lambda + b mu "

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Protocol
 
-import casadi as ca
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -38,7 +37,7 @@ from matplotlib.path import Path
 from matplotlib.transforms import Affine2D
 
 from cpfkit.limits import MAX_LEGEND_ROBOTS, MAX_POINTS
-from cpfkit.symbolic.backend import CASADI
+from cpfkit.symbolic.curve import CurvePath
 from cpfkit.symbolic.path import Circle
 
 __all__ = [
@@ -90,6 +89,8 @@ class Trajectory(Protocol):
 COLOR_CYCLE = 10
 #: Points that draw a circular path: one per degree, the last closing the circle.
 CIRCLE_POINTS = 361
+#: Points that draw a curve over its domain (its knots are added to them).
+CURVE_POINTS = 1200
 #: Margin drawn beyond the ends of a line path, as a fraction of the drawn length.
 LINE_MARGIN = 0.05
 
@@ -142,7 +143,8 @@ def _stride(result: Trajectory, columns: int) -> int:
 
 
 def xi_unit(result: Trajectory) -> str:
-    """Unit of the path parameter xi: rad on circles (xi = s/R), m on lines (xi = s)."""
+    """Unit of the path parameter xi: rad on circles (xi = s/R), m on lines and curves
+    (xi = s, or the template's arc length s/scale)."""
     kinds = {isinstance(robot.path, Circle) for robot in result.scenario.robots}
     return "rad" if kinds == {True} else ("m" if kinds == {False} else "rad or m")
 
@@ -157,15 +159,33 @@ def heading_marker(psi: float) -> MarkerStyle:
     return MarkerStyle(_ARROWHEAD, transform=Affine2D().rotate(float(psi)))
 
 
-def path_points(path: Any, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    x, y = path.position(ca.DM(s), CASADI)
+def path_points(path: Any, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points ``(x, y)`` [m] of a path at the curve parameters ``tau`` (abscissae s on lines
+    and circles)."""
+    x, y = path.points(np.asarray(tau, dtype=float))
     return np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
 
 
+def path_span(path: Any, tau: np.ndarray, reach: float = 0.0) -> np.ndarray:
+    """Curve parameters at which to draw a curve: its domain, its knots, and an open curve's
+    straight continuation as far as the parameters ``tau`` the robots reached."""
+    curve = path.curve
+    t0, t1 = curve.domain
+    inside = curve.samples(CURVE_POINTS)
+    if curve.closed:
+        return inside
+    lo = min(t0, float(np.min(tau)) - reach)
+    hi = max(t1, float(np.max(tau)) + reach)
+    return np.concatenate([[lo] if lo < t0 else [], inside, [hi] if hi > t1 else []])
+
+
 def _path_span(path: Any, x: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Abscissae at which to draw a path: a whole circle, or a line beyond the robot's reach."""
+    """Parameters at which to draw a path: a whole circle, a curve, or a line beyond the
+    robot's reach (``s`` is the robot's curve parameter tau, its abscissa on lines)."""
     if isinstance(path, Circle):
         return np.linspace(0.0, 2 * np.pi * path.radius, CIRCLE_POINTS)
+    if isinstance(path, CurvePath):
+        return path_span(path, s)
     x0, y0, h0, _ = path.arc()
     along = (x - x0) * np.cos(h0) + (y - y0) * np.sin(h0)
     lo, hi = min(along.min(), s.min()), max(along.max(), s.max())
@@ -191,7 +211,7 @@ def plot_paths(result: Trajectory, ax: Axes | None = None) -> PlotArtists:
     ([0.0, -5.0], 1.0)
     """
     artists: dict[str, Any] = {}
-    x, y, psi, s = (result.series(k) for k in ("x", "y", "psi", "s"))
+    x, y, psi, s = (result.series(k) for k in ("x", "y", "psi", "tau"))
     step = _stride(result, result.n)
     paths = [path_points(robot.path, _path_span(robot.path, x[:, i], y[:, i], s[:, i]))
              for i, robot in enumerate(result.scenario.robots)]

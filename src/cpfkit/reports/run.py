@@ -155,7 +155,8 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
             began = time.perf_counter()
             eigen = eigen_report(scenario.graph, scenario.coordination,
                                  radii=[robot.path.radius for robot in scenario.robots],
-                                 exact=True, link_failures=True)
+                                 exact=True, link_failures=True,
+                                 formation=scenario.formation)
             finished("eigen", began, _eigen_detail(eigen))
 
             began = time.perf_counter()

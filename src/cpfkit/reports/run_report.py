@@ -18,6 +18,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from matplotlib.figure import Figure
 
@@ -60,6 +61,7 @@ from cpfkit.reports.trajectory import settling_text
 from cpfkit.simulation.metrics import SETTLING_TOLERANCE
 from cpfkit.simulation.simulate import SimulationResult
 from cpfkit.symbolic.control_law import law_label
+from cpfkit.symbolic.curve import CurvePath
 from cpfkit.symbolic.path import Circle
 from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
 
@@ -192,11 +194,53 @@ def _g(x: float) -> str:
 
 
 def _path_text(path: object) -> str:
+    if isinstance(path, CurvePath):
+        return curve_text(path)
     if isinstance(path, Circle):
         return (f"circle, centre ({_g(path.center[0])}, {_g(path.center[1])}) m, radius "
                 f"{_g(path.radius)} m, {path.direction}, start angle {_g(path.start_angle)} rad")
     x0, y0, h0, _ = path.arc()  # type: ignore[attr-defined]
     return f"line through ({_g(x0)}, {_g(y0)}) m, heading {_g(h0)} rad"
+
+
+def curve_text(path: CurvePath) -> str:
+    """A robot's curve in words: its template and kind, length and segments, and the copy."""
+    curve = path.curve
+    kind = f"{curve.kind}{', closed' if curve.closed else ', open'}"
+    pieces = getattr(curve, "segments", None)
+    extent = f"{_g(curve.length)} m" + (f", {pieces} segments" if pieces else "")
+    name = f"copy of {path.template!r}" if path.template else "curve"
+    dx, dy = path.translate
+    copy = f"translated by ({_g(dx)}, {_g(dy)}) m"
+    if path.scale != 1:
+        copy += f", scaled by {_g(path.scale)} about ({_g(path.center[0])}, {_g(path.center[1])})"
+    return f"{name} ({kind}, {extent}), {copy}"
+
+
+def curve_notes(sc: Any) -> list[Block]:
+    """What the curves mean: the tau convention, Proposition 2's coverage, joints of N."""
+    if not any(isinstance(r.path, CurvePath) for r in sc.robots):
+        return []
+    f = sc.formation
+    text = ("The paths are curves q(tau): the virtual target moves on the curve's own "
+            "parameter, tau_dot = s_dot / |q'(tau)|, and its arc length s is integrated beside "
+            "it; c_c(tau) and dc_c/ds come from the curve's jet by CasADi AD. ")
+    text += ("Proposition 2: " if f.covered else "Proposition 2 does NOT cover this formation: ")
+    blocks: list[Block] = [Paragraph(text + f.reason + ".", strong=not f.covered)]
+    curves = {id(r.path.curve): r.path for r in sc.robots if isinstance(r.path, CurvePath)}
+    for path in curves.values():
+        joints = path.curve.joints()
+        name = repr(path.template) if path.template else "a robot's curve"
+        if joints:
+            where = "; ".join(f"s = {_g(path.curve.arc_length(tau))} m ({what})"
+                              for tau, what in joints)
+            blocks.append(Paragraph(f"The torque N jumps at the joints of {name} where c_c or "
+                                    f"dc_c/ds jumps (s on the template): {where}.",
+                                    strong=True))
+        else:
+            blocks.append(Paragraph(f"{name} is C^3 throughout: c_c, dc_c/ds and the torque N "
+                                    "are continuous along it."))
+    return blocks
 
 
 # ------------------------------------------------------------------------------ sections
@@ -213,6 +257,7 @@ def _scenario_blocks(result: RunResult) -> list[Block]:
                   f"(rate of xi: rad/s on circles, m/s on lines); RK4 with dt = {_g(sc.dt)} s "
                   f"over {_g(sc.duration)} s."),
         Table(("robot", "path", "R_i = ds/dxi", "start"), robots),
+        *curve_notes(sc),
         Table(ROBOT_GAIN_NAMES,
               ((_g(g.k1), _g(g.k2), _g(g.k3), _g(g.k4), _g(g.eps0), _g(c.a), _g(c.b)),)),
         Paragraph(f"Law of Proposition 1: {law_label(sc.law)}; the claims, the C package "

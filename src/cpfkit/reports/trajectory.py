@@ -1,7 +1,8 @@
 """Trajectory CSV and JSON summary of a :class:`~cpfkit.simulation.simulate.SimulationResult`.
 
 CSV columns: ``t``, then for each robot i (1-based) ``x_i, y_i, psi_i, v_i,
-r_i, s_i, xi_i, xe_i, ye_i, psie_i, F_i, N_i`` (SI units, rad), one row per
+r_i, s_i, tau_i, xi_i, xe_i, ye_i, psie_i, F_i, N_i`` (SI units, rad; tau is the
+curve parameter, equal to s on lines and circles), one row per
 step, numbers with 17 significant digits (they read back bit-exactly).
 """
 

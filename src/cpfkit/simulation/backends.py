@@ -64,12 +64,12 @@ def laplacian_rows(fleet: FleetData, xi: np.ndarray) -> np.ndarray:
 
 
 def casadi_fleet_rate(fleet: FleetData) -> ca.Function:
-    """Time derivative of the coupled fleet as a CasADi Function ``X[6 x n] -> X_dot``.
+    """Time derivative of the coupled fleet as a CasADi Function ``X[7 x n] -> X_dot``.
 
     Column i of ``X`` is the state of robot i; ``(L xi)_i`` is formed from the
     xi of all robots at the same ``X``; the controller is that of ``fleet.law``.
     """
-    funcs = robot_functions(fleet.law)
+    funcs = robot_functions(fleet.law, family=fleet.family)
     n = fleet.n
     paths = ca.DM(fleet.paths.T)
     X = ca.MX.sym("X", _STATE, n)
@@ -81,7 +81,7 @@ def casadi_fleet_rate(fleet: FleetData) -> ca.Function:
 
 
 def casadi_fleet_step(fleet: FleetData) -> ca.Function:
-    """One RK4 step of the coupled fleet as a CasADi Function ``(X[6 x n], h) -> X+``."""
+    """One RK4 step of the coupled fleet as a CasADi Function ``(X[7 x n], h) -> X+``."""
     rate = casadi_fleet_rate(fleet)
     X = ca.MX.sym("X", _STATE, fleet.n)
     h = ca.MX.sym("h")
@@ -89,7 +89,7 @@ def casadi_fleet_step(fleet: FleetData) -> ca.Function:
 
 
 def _outputs_casadi(fleet: FleetData, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    funcs = robot_functions(fleet.law)
+    funcs = robot_functions(fleet.law, family=fleet.family)
     count, n = states.shape[:2]
     xi = np.asarray(funcs["xi"].map(count * n)(states.reshape(-1, _STATE).T,
                                                np.tile(fleet.paths.T, count))).reshape(count, n)
@@ -103,7 +103,7 @@ def _outputs_casadi(fleet: FleetData, states: np.ndarray) -> tuple[np.ndarray, n
 
 def run_casadi(fleet: FleetData, progress: Progress | None = None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Integrate with CasADi; returns states (K+1, n, 6), controls, diagnostics.
+    """Integrate with CasADi; returns states (K+1, n, 7), controls, diagnostics.
 
     Raises
     ------

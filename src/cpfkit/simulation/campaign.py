@@ -39,6 +39,7 @@ from cpfkit.simulation.montecarlo import RunDraw, draw_run, run_scenario
 from cpfkit.simulation.run_check import FAILURES, OUTCOMES, RunRecord, check_run
 from cpfkit.simulation.scenario import Scenario
 from cpfkit.symbolic.control_law import PathFollowingLaw
+from cpfkit.symbolic.path_family import PathFamily
 
 __all__ = ["ENGINES", "CampaignError", "CampaignResult", "batch_ids", "check_address",
            "replay_run", "run_batch", "run_campaign", "worst_order"]
@@ -169,21 +170,14 @@ def batch_ids(runs: int, batch_size: int) -> list[range]:
     return [range(k, min(k + batch_size, runs)) for k in range(0, runs, batch_size)]
 
 
-_LIBRARIES: dict[tuple[PathFollowingLaw, str], Any] = {}
+def _library(law: PathFollowingLaw, family: PathFamily, cache: str | None) -> Any:
+    """The double library of ``law`` and ``family``, loaded once per process."""
+    from cpfkit.simulation.c_backend import fleet_library
+
+    return fleet_library(law, family, cache)
 
 
-def _library(law: PathFollowingLaw, cache: str | None) -> Any:
-    """The double library of ``law``, built or found in the cache once per process."""
-    from cpfkit.codegen.binding import load_library
-    from cpfkit.codegen.build import build_library
-
-    key = (law, str(cache))
-    if key not in _LIBRARIES:
-        _LIBRARIES[key] = load_library(build_library("double", cache=cache, law=law), "double")
-    return _LIBRARIES[key]
-
-
-def _warm(law: PathFollowingLaw, cache: str | None) -> str:
+def _warm(law: PathFollowingLaw, family: PathFamily, cache: str | None) -> str:
     """Load the library of ``law`` in this worker; its path (what ``client.run`` returns).
 
     A worker of the LocalCluster also ignores SIGINT from then on: Ctrl-C reaches the
@@ -195,13 +189,13 @@ def _warm(law: PathFollowingLaw, cache: str | None) -> str:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         except ValueError:  # not the worker's main thread: keep its handler
             pass
-    return str(_library(law, cache).path)
+    return str(_library(law, family, cache).path)
 
 
 def run_batch(scenario: Scenario, seed: int, ids: Sequence[int], cache: str | None = None
               ) -> list[tuple[RunDraw, RunRecord]]:
     """Draw and check the runs ``ids`` (what one Dask task does)."""
-    library = _library(scenario.law, cache)
+    library = _library(scenario.law, scenario.family, cache)
     out = []
     for k in ids:
         draw = draw_run(scenario, seed, k)
@@ -255,7 +249,8 @@ def run_campaign(scenario: Scenario, runs: int, seed: int, *, workers: int | Non
     scenario.campaign.check_horizon(scenario.duration)
     cache_arg = None if cache is None else str(Path(cache).resolve())
     started = time.perf_counter()
-    _library(scenario.law, cache_arg)  # build here once: local workers find it in the cache
+    # Build here once: the local workers find the library in the cache.
+    _library(scenario.law, scenario.family, cache_arg)
     if engine == "loop":
         size = batch_size or max(1, min(MAX_BATCH, runs))
         t0 = time.perf_counter()
@@ -293,7 +288,7 @@ def _run_dask(scenario: Scenario, runs: int, seed: int, workers: int | None,
                                                                           * count))))
             base = client.scatter(scenario, broadcast=True)
             # every worker imports cpfkit and loads the library before the clock starts
-            client.run(_warm, scenario.law, cache)
+            client.run(_warm, scenario.law, scenario.family, cache)
             t0 = time.perf_counter()
             pairs = _gather(client, base, runs, seed, size, cache, progress)
             wall = time.perf_counter() - t0
@@ -400,7 +395,8 @@ def replay_run(scenario: Scenario, seed: int, run: int, cache: str | Path | None
     from cpfkit.simulation.run_check import as_result
 
     scenario.campaign.check_horizon(scenario.duration)
-    library = _library(scenario.law, None if cache is None else str(Path(cache).resolve()))
+    library = _library(scenario.law, scenario.family,
+                       None if cache is None else str(Path(cache).resolve()))
     draw = draw_run(scenario, seed, run)
     single = run_scenario(scenario, draw)
     record, trajectory = check_run(single, library, run, keep_trajectory=True)

@@ -170,14 +170,14 @@ def lyapunov_series(states: np.ndarray, controls: np.ndarray, diagnostics: np.nd
 
     Parameters
     ----------
-    states : numpy.ndarray, shape (K+1, n, 6)
-        ``x, y, psi, v, r, s``.
+    states : numpy.ndarray, shape (K+1, n, 7)
+        ``x, y, psi, v, r, s, tau``.
     controls : numpy.ndarray, shape (K+1, n, 3)
         ``F, N, s_dot``.
     diagnostics : numpy.ndarray, shape (K+1, n, 5)
         ``x_e, y_e, psi_e, xi, eta``.
-    curvature : numpy.ndarray, shape (n,)
-        ``c_c`` of each robot's path (constant on lines and circles).
+    curvature : numpy.ndarray, shape (n,) or (K+1, n)
+        ``c_c`` of each robot's path at each sample (constant on lines and circles).
     gains : dict
         ``k1, k2, k3, k4, eps0``.
     law : PathFollowingLaw, optional

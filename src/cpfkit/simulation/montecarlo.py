@@ -23,14 +23,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-import casadi as ca
 import numpy as np
 
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.graph.digraph import Digraph
-from cpfkit.simulation.scenario import Robot, Scenario
-from cpfkit.symbolic.backend import CASADI
-from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES, STATE_NAMES
+from cpfkit.simulation.scenario import ROBOT_STATE_KEYS, Robot, Scenario
+from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
 
 __all__ = ["RunDraw", "draw_run", "run_scenario"]
 
@@ -58,7 +56,7 @@ class RunDraw:
 
 
 def _path_point(robot: Robot, s: float) -> tuple[float, float]:
-    x, y = robot.path.position(ca.DM(s), CASADI)
+    x, y = robot.path.points(robot.path.parameter_at(s))
     return float(x), float(y)
 
 
@@ -110,7 +108,7 @@ def run_scenario(scenario: Scenario, draw: RunDraw) -> Scenario:
     >>> s.name, s.robots[0].path == base.robots[0].path
     ('built-in paper_section4.toml, run 0', True)
     """
-    robots = tuple(replace(robot, **dict(zip(STATE_NAMES, state, strict=True)))
+    robots = tuple(replace(robot, **dict(zip(ROBOT_STATE_KEYS, state, strict=True)))
                    for robot, state in zip(scenario.robots, draw.initial, strict=True))
     g = scenario.gains
     path_gains = {k: draw.gains.get(k, getattr(g, k)) for k in ("k1", "k2", "k3", "k4", "eps0")}

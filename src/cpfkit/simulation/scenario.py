@@ -20,10 +20,24 @@ range raise :class:`~cpfkit.errors.ScenarioError` naming the key)::
     [graph]
     edges = [[1, 2], [2, 3], [3, 1]]   # [i, j]: robot i receives xi_j; labels 1..n
 
+    [paths.eight]          # optional: template curves, by name, that robots copy
+    type = "waypoints"     # the quintic spline through the points (C^3)
+    points = [[0.0, 0.0], [4.0, 3.0], [8.0, 0.0], [4.0, -3.0]]   # >= 2 (>= 3 closed)
+    closed = false         # default false: beyond the ends it goes on along the tangent
+    # or type = "bspline", degree = 5 (>= 4), points = [[x, y], ...] (control points;
+    #    clamped if open, periodic if closed), or knots = [...] and coefficients = [...]
+    # or type = "composite", start = [x, y], heading = h, pieces = [
+    #        { type = "line", length = 10.0 },
+    #        { type = "transition", length = 2.0, curvature = 0.5 },  # clothoid-like
+    #        { type = "arc", radius = 2.0, angle = 2.14 } ]  # angle > 0 turns left
+
     [[robots]]             # one table per robot, robot i is the i-th table
     path = { type = "circle", center = [0.0, 0.0], radius = 2.0,
              direction = "ccw", start_angle = -1.5707963267948966 }
     # or path = { type = "line", point = [0.0, 0.0], heading = 0.0 }
+    # or path = { template = "eight", translate = [0.0, 2.0], scale = 1.0, center = [0, 0] }
+    #    (a copy center + scale (q - center) + translate; R = scale), or an inline curve
+    #    path = { type = "waypoints", ... } followed by this robot alone (R = 1)
     initial = { x = 0.0, y = -5.0, psi = 0.0, v = 0.2, r = 0.0, s = 0.0 }
 
     [simulation]
@@ -44,7 +58,15 @@ robots; numbers of at most ``MAX_DIGITS`` = 1000 digits with a decimal exponent 
 
 ``direction`` (default ``"ccw"``) and ``start_angle`` (default 0) of a circle,
 and ``r``, ``s`` (default 0) of ``initial`` are optional; everything else is
-required. The built-in :func:`default_scenario` reproduces Section IV.
+required. On a curve, ``s`` is the arc length from the curve's first point
+(the template's, times ``scale``); the curve parameter tau of the start is
+found from it. The built-in :func:`default_scenario` reproduces Section IV.
+
+Curves (:mod:`cpfkit.symbolic.curve`) are data only: a file never evaluates an
+expression. Robots that copy one template (``template = ...``) keep
+C = diag(1/R_i) constant, so Proposition 2 covers their formation; curves that
+are not copies of one template are simulated, and every report says that
+Proposition 2 does not cover them (:attr:`Scenario.formation`).
 
 ``gains.sigma`` selects the law (:attr:`Scenario.law`): ``"paper"`` is
 Proposition 1 as printed, whose sigma is only C^1 at ``y_e = 0`` (the torque N
@@ -82,25 +104,37 @@ from cpfkit.limits import (
     TIME_RANGE,
 )
 from cpfkit.simulation.campaign_spec import CampaignSpec
+from cpfkit.symbolic.composite import CompositeCurve, Piece
 from cpfkit.symbolic.control_law import (
     SIGMA_KINDS,
     PathFollowingLaw,
     law_options,
     path_following_law,
 )
+from cpfkit.symbolic.curve import Curve, CurvePath
 from cpfkit.symbolic.fleet import FleetData
 from cpfkit.symbolic.gains import Gains
 from cpfkit.symbolic.path import Circle, Line
-from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES, STATE_NAMES, path_vector
+from cpfkit.symbolic.path_family import (
+    FormationCoverage,
+    PathFamily,
+    formation_coverage,
+    path_family,
+)
+from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
+from cpfkit.symbolic.spline import SplineCurve, waypoint_curve
 
-__all__ = ["MAX_STEPS", "Robot", "Scenario", "default_scenario", "load_scenario",
-           "parse_scenario"]
+__all__ = ["MAX_STEPS", "ROBOT_STATE_KEYS", "Robot", "Scenario", "default_scenario",
+           "load_scenario", "parse_scenario"]
 
 #: Relative tolerance of "duration is a whole number of steps": duration / dt is rounded in
 #: floating point (0.3 / 0.1 = 2.9999999999999996), far less than this.
 STEP_COUNT_RTOL = 1e-9
 DEFAULT_SCENARIO = "paper_section4.toml"
-_STATE_KEYS = STATE_NAMES
+#: The initial state a robot is given: its pose, speed, yaw rate and arc length s (the
+#: curve parameter tau, the last entry of the state, follows from s).
+ROBOT_STATE_KEYS = ("x", "y", "psi", "v", "r", "s")
+_STATE_KEYS = ROBOT_STATE_KEYS
 _OPTIONAL_STATE = {"r": 0.0, "s": 0.0}
 #: Bound on |value| of each initial state in a scenario file, and its name in cpfkit.limits.
 _STATE_BOUNDS = {"x": (MAX_LENGTH, "MAX_LENGTH"), "y": (MAX_LENGTH, "MAX_LENGTH"),
@@ -117,7 +151,7 @@ class Robot:
 
     Parameters
     ----------
-    path : Line or Circle
+    path : Line, Circle or CurvePath
         The path to follow.
     x, y : float
         Position [m] in the inertial frame.
@@ -128,20 +162,20 @@ class Robot:
     r : float, default 0
         Yaw rate [rad/s].
     s : float, default 0
-        Abscissa [m] of the virtual target on the path.
+        Abscissa [m] of the virtual target on the path (its arc length).
 
     Raises
     ------
     ScenarioError
-        If ``path`` is not a line or a circle, or a value is not finite.
+        If ``path`` is not a line, a circle or a curve, or a value is not finite.
 
     Examples
     --------
     >>> Robot(Circle(radius=2.0), x=0.0, y=-5.0, psi=0.0, v=0.2).initial
-    (0.0, -5.0, 0.0, 0.2, 0.0, 0.0)
+    (0.0, -5.0, 0.0, 0.2, 0.0, 0.0, 0.0)
     """
 
-    path: Line | Circle
+    path: Line | Circle | CurvePath
     _: KW_ONLY
     x: float
     y: float
@@ -151,16 +185,18 @@ class Robot:
     s: float = 0.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.path, Line | Circle):
-            raise ScenarioError(f"robot.path must be a Line or a Circle, got {self.path!r}")
+        if not isinstance(self.path, Line | Circle | CurvePath):
+            raise ScenarioError(f"robot.path must be a Line, a Circle or a CurvePath, "
+                                f"got {self.path!r}")
         for key in _STATE_KEYS:
             object.__setattr__(self, key, finite_real(f"robot.{key}", getattr(self, key),
                                                       ScenarioError))
 
     @property
-    def initial(self) -> tuple[float, float, float, float, float, float]:
-        """``(x, y, psi, v, r, s)`` at t = 0."""
-        return (self.x, self.y, self.psi, self.v, self.r, self.s)
+    def initial(self) -> tuple[float, ...]:
+        """``(x, y, psi, v, r, s, tau)`` at t = 0, tau the curve parameter at arc length s."""
+        return (self.x, self.y, self.psi, self.v, self.r, self.s,
+                self.path.parameter_at(self.s))
 
 
 def _default_coordination() -> CoordinationGains:
@@ -304,6 +340,16 @@ class Scenario:
             delta = law_options(self.law)["delta"]
         return replace(self, law=path_following_law(kind, delta))
 
+    @property
+    def family(self) -> PathFamily:
+        """The family of the robots' paths (:func:`~cpfkit.symbolic.path_family.path_family`)."""
+        return path_family([r.path for r in self.robots])[0]
+
+    @property
+    def formation(self) -> FormationCoverage:
+        """Whether Proposition 2's constant C = diag(1/R_i) covers the formation over the paths."""
+        return formation_coverage([r.path for r in self.robots])
+
     def neighbours(self) -> tuple[tuple[int, ...], ...]:
         """0-based ``J_i`` of each robot (edge ``[i, j]``: i receives xi_j)."""
         out: list[list[int]] = [[] for _ in range(self.n)]
@@ -320,12 +366,12 @@ class Scenario:
         [2.0, 3.0, 4.0]
         """
         g = self.gains
+        family, paths = path_family([r.path for r in self.robots])
         return FleetData(
-            paths=[path_vector(r.path) for r in self.robots],
-            initial=[r.initial for r in self.robots],
+            paths=paths, initial=[r.initial for r in self.robots],
             gains=[g.k1, g.k2, g.k3, g.k4, g.eps0, self.coordination.a, self.coordination.b],
             leader=[self.leader_speed, v_L_dot], neighbours=self.neighbours(), dt=self.dt,
-            steps=self.steps, law=self.law)
+            steps=self.steps, law=self.law, family=family)
 
 
 # ---------------------------------------------------------------------------- parsing
@@ -382,11 +428,123 @@ def _pair(name: str, value: object) -> tuple[float, float]:
             _magnitude(f"{name}[1]", value[1], MAX_LENGTH, "MAX_LENGTH"))
 
 
-def _path(name: str, value: object) -> Line | Circle:
+_PATH_TYPES = ("circle", "line", "waypoints", "bspline", "composite")
+_CURVE_TYPES = ("waypoints", "bspline", "composite")
+#: Keys of each kind of piece of a composite path.
+_PIECE_KEYS = {"line": ("length",), "arc": ("radius", "angle"),
+               "transition": ("length", "curvature")}
+
+
+def _points(name: str, value: object) -> list[tuple[float, float]]:
+    if not isinstance(value, list):
+        raise ScenarioError(f"{name} must be a list of points [x, y], got {shown(value)}")
+    return [_pair(f"{name}[{k}]", p) for k, p in enumerate(value)]
+
+
+def _flag(name: str, value: object) -> bool:
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{name} must be true or false, got {shown(value)}")
+    return value
+
+
+def _composite(name: str, value: dict[str, Any]) -> Curve:
+    t = _table(name, value, ("type", "start", "heading", "pieces", "closed"),
+               ("start", "heading", "pieces"))
+    if not isinstance(t["pieces"], list):
+        raise ScenarioError(f"{name}.pieces must be a list of tables, got {shown(t['pieces'])}")
+    pieces = []
+    for j, raw in enumerate(t["pieces"]):
+        where = f"{name}.pieces[{j}]"
+        kind = raw.get("type") if isinstance(raw, dict) else None
+        if kind not in _PIECE_KEYS:
+            raise ScenarioError(f"{where}.type must be one of "
+                                f"{', '.join(map(repr, _PIECE_KEYS))}, got {shown(kind)}")
+        keys = _PIECE_KEYS[kind]
+        piece = _table(where, raw, ("type", *keys), keys)
+        numbers = {k: _magnitude(f"{where}.{k}", piece[k], MAX_LENGTH, "MAX_LENGTH")
+                   for k in keys}
+        pieces.append(Piece(kind, **numbers))
+    return CompositeCurve(_pair(f"{name}.start", t["start"]),
+                          _magnitude(f"{name}.heading", t["heading"], MAX_ANGLE, "MAX_ANGLE"),
+                          tuple(pieces), _flag(f"{name}.closed", t.get("closed", False)), name)
+
+
+def _curve(name: str, value: dict[str, Any]) -> Curve:
+    """A ``waypoints``, ``bspline`` or ``composite`` table (the type already checked)."""
+    if value["type"] == "composite":
+        return _composite(name, value)
+    if value["type"] == "waypoints":
+        t = _table(name, value, ("type", "points", "closed"), ("points",))
+        return waypoint_curve(_points(f"{name}.points", t["points"]),
+                              _flag(f"{name}.closed", t.get("closed", False)), name)
+    t = _table(name, value, ("type", "degree", "points", "closed", "knots", "coefficients"),
+               ("degree",))
+    degree = t["degree"]
+    if isinstance(degree, bool) or not isinstance(degree, int):
+        raise ScenarioError(f"{name}.degree must be an integer, got {shown(degree)}")
+    closed = _flag(f"{name}.closed", t.get("closed", False))
+    if "points" in t:
+        if "knots" in t or "coefficients" in t:
+            raise ScenarioError(f"{name} takes either points, or knots and coefficients, "
+                                f"not both")
+        return SplineCurve.from_control_points(_points(f"{name}.points", t["points"]), degree,
+                                               closed, name)
+    for key in ("knots", "coefficients"):
+        if key not in t:
+            raise ScenarioError(f"{name}.{key} is required (or give the control points "
+                                f"{name}.points)")
+    if closed:
+        raise ScenarioError(f"{name}.closed = true takes control points (points), whose "
+                            f"periodic knots cpfkit builds; knots and coefficients are open")
+    knots = t["knots"]
+    if not isinstance(knots, list):
+        raise ScenarioError(f"{name}.knots must be a list of numbers, got {shown(knots)}")
+    return SplineCurve(tuple(_magnitude(f"{name}.knots[{k}]", v, MAX_LENGTH, "MAX_LENGTH")
+                             for k, v in enumerate(knots)),
+                       tuple(_points(f"{name}.coefficients", t["coefficients"])), degree,
+                       False, "bspline", name)
+
+
+def _templates(value: dict[str, Any]) -> dict[str, Curve]:
+    out = {}
+    for key, table in value.items():
+        name = f"paths.{shorten(str(key))}"
+        if not isinstance(table, dict) or table.get("type") not in _CURVE_TYPES:
+            got = table.get("type") if isinstance(table, dict) else table
+            raise ScenarioError(f"{name}.type must be one of "
+                                f"{', '.join(map(repr, _CURVE_TYPES))}, got {shown(got)}")
+        out[str(key)] = _curve(name, table)
+    return out
+
+
+def _copy(name: str, value: dict[str, Any], templates: dict[str, Curve]) -> CurvePath:
+    t = _table(name, value, ("template", "translate", "scale", "center"), ("template",))
+    key = t["template"]
+    if not isinstance(key, str) or key not in templates:
+        known = ", ".join(map(repr, templates)) or "none: add a [paths.NAME] table"
+        raise ScenarioError(f"{name}.template must name a table [paths.NAME] (known: {known}), "
+                            f"got {shown(key)}")
+    scale = _number(f"{name}.scale", t.get("scale", 1.0))
+    if not scale > 0:
+        raise ScenarioError(f"{name}.scale must be > 0, got {shown(t.get('scale'))}")
+    scale = _bounded(f"{name}.scale", t.get("scale", 1.0), RADIUS_RANGE, "RADIUS_RANGE")
+    return CurvePath(templates[key], translate=_pair(f"{name}.translate",
+                                                     t.get("translate", [0.0, 0.0])),
+                     scale=scale, center=_pair(f"{name}.center", t.get("center", [0.0, 0.0])),
+                     template=key, name=name)
+
+
+def _path(name: str, value: object, templates: dict[str, Curve] | None = None
+          ) -> Line | Circle | CurvePath:
+    if isinstance(value, dict) and "template" in value and "type" not in value:
+        return _copy(name, value, templates or {})
     if not isinstance(value, dict) or "type" not in value:
-        raise ScenarioError(f"{name}.type is required (\"circle\" or \"line\"), "
-                            f"got {shown(value)}")
+        raise ScenarioError(f"{name}.type is required (one of "
+                            f"{', '.join(map(repr, _PATH_TYPES))}, or a template = \"NAME\" "
+                            f"of [paths]), got {shown(value)}")
     kind = value["type"]
+    if kind in _CURVE_TYPES:
+        return CurvePath(_curve(name, value), template="", name=name)
     if kind == "circle":
         t = _table(name, value, ("type", "center", "radius", "direction", "start_angle"),
                    ("center", "radius"))
@@ -406,10 +564,11 @@ def _path(name: str, value: object) -> Line | Circle:
         t = _table(name, value, ("type", "point", "heading"), ("point", "heading"))
         return Line(point=_pair(f"{name}.point", t["point"]),
                     heading=_magnitude(f"{name}.heading", t["heading"], MAX_ANGLE, "MAX_ANGLE"))
-    raise ScenarioError(f"{name}.type must be \"circle\" or \"line\", got {shown(kind)}")
+    raise ScenarioError(f"{name}.type must be one of {', '.join(map(repr, _PATH_TYPES))}, "
+                        f"got {shown(kind)}")
 
 
-def _robot(k: int, value: object) -> Robot:
+def _robot(k: int, value: object, templates: dict[str, Curve]) -> Robot:
     name = f"robots[{k}]"
     t = _table(name, value, ("path", "initial"), ("path", "initial"))
     init = _table(f"{name}.initial", t["initial"], _STATE_KEYS,
@@ -417,7 +576,7 @@ def _robot(k: int, value: object) -> Robot:
     state = {s: _magnitude(f"{name}.initial.{s}", init.get(s, _OPTIONAL_STATE.get(s)),
                            *_STATE_BOUNDS[s])
              for s in _STATE_KEYS}
-    return Robot(_path(f"{name}.path", t["path"]), **state)
+    return Robot(_path(f"{name}.path", t["path"], templates), **state)
 
 
 def _graph(value: object, n: int) -> Digraph:
@@ -503,10 +662,10 @@ def parse_scenario(data: dict[str, Any], name: str = "scenario") -> Scenario:
     Traceback (most recent call last):
     ...
     cpfkit.errors.ScenarioError: colour is not a known key (allowed: leader, gains, graph, \
-robots, simulation, montecarlo)
+paths, robots, simulation, montecarlo)
     """
-    doc = _table("", data, ("leader", "gains", "graph", "robots", "simulation", "montecarlo"),
-                 ("leader", "graph", "robots", "simulation"))
+    doc = _table("", data, ("leader", "gains", "graph", "paths", "robots", "simulation",
+                            "montecarlo"), ("leader", "graph", "robots", "simulation"))
     leader = _table("leader", doc["leader"], ("speed",), ("speed",))
     gains_in = _table("gains", doc.get("gains", {}),
                       (*ROBOT_GAIN_NAMES, "sigma", "delta"))
@@ -519,7 +678,12 @@ robots, simulation, montecarlo)
     if len(robots_in) > MAX_VEHICLES:
         raise ScenarioError(f"robots must list at most {MAX_VEHICLES} robots "
                             f"(limits.MAX_VEHICLES), got {len(robots_in)}")
-    robots = tuple(_robot(k, r) for k, r in enumerate(robots_in))
+    paths_in = doc.get("paths", {})
+    if not isinstance(paths_in, dict):
+        raise ScenarioError(f"paths must be a table of named curves [paths.NAME], "
+                            f"got {shown(paths_in)}")
+    templates = _templates(paths_in)
+    robots = tuple(_robot(k, r, templates) for k, r in enumerate(robots_in))
     sim = _table("simulation", doc["simulation"], ("dt", "duration"), ("dt", "duration"))
     try:
         gains = Gains(**{k: _bounded(f"gains.{k}", v, GAIN_RANGE, "GAIN_RANGE")

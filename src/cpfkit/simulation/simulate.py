@@ -43,8 +43,8 @@ __all__ = ["BACKENDS", "TABLE_QUANTITIES", "SimulationResult", "SpeedCrossing", 
 BACKENDS = ("c", "casadi")
 _LAW = CoordinationLaw()
 #: Column stem of :meth:`SimulationResult.table` -> series of :meth:`SimulationResult.series`.
-TABLE_QUANTITIES = {"x": "x", "y": "y", "psi": "psi", "v": "v", "r": "r", "s": "s", "xi": "xi",
-                    "xe": "x_e", "ye": "y_e", "psie": "psi_e", "F": "F", "N": "N"}
+TABLE_QUANTITIES = {"x": "x", "y": "y", "psi": "psi", "v": "v", "r": "r", "s": "s", "tau": "tau",
+                    "xi": "xi", "xe": "x_e", "ye": "y_e", "psie": "psi_e", "F": "F", "N": "N"}
 
 
 def table_columns(n: int) -> list[str]:
@@ -53,7 +53,7 @@ def table_columns(n: int) -> list[str]:
     Examples
     --------
     >>> table_columns(2)[:3], len(table_columns(2))
-    (['t', 'x_1', 'y_1'], 25)
+    (['t', 'x_1', 'y_1'], 27)
     """
     return ["t"] + [f"{stem}_{i + 1}" for i in range(n) for stem in TABLE_QUANTITIES]
 
@@ -130,7 +130,7 @@ class SimulationResult:
     >>> from cpfkit.simulation.scenario import default_scenario
     >>> result = simulate(default_scenario().with_time(duration=1.0), backend="casadi")
     >>> result.states.shape, result.series("v").shape, len(result.coordination_errors()[0])
-    ((101, 3, 6), (101, 3), 3)
+    ((101, 3, 7), (101, 3), 3)
     """
 
     t: np.ndarray
@@ -189,7 +189,9 @@ class SimulationResult:
     def lyapunov(self) -> LyapunovSeries:
         """V (5) and V2 of each robot along the trajectory (see :func:`lyapunov_series`)."""
         g = self.scenario.gains
-        curvature = np.array([robot.path.arc()[3] for robot in self.scenario.robots])
+        tau = self.states[..., STATE_NAMES.index("tau")]
+        curvature = np.stack([robot.path.curvature_at(tau[:, i])
+                              for i, robot in enumerate(self.scenario.robots)], axis=-1)
         return lyapunov_series(self.states, self.controls, self.diagnostics, curvature,
                                g.as_dict(), self.scenario.law)
 
@@ -247,10 +249,10 @@ class SimulationResult:
         }
 
     def table(self) -> tuple[list[str], np.ndarray]:
-        """The trajectory as one table: column names and an array (K+1, 1 + 12 n).
+        """The trajectory as one table: column names and an array (K+1, 1 + 13 n).
 
         Columns ``t``, then for each robot i ``x_i, y_i, psi_i, v_i, r_i, s_i,
-        xi_i, xe_i, ye_i, psie_i, F_i, N_i`` (the columns of ``trajectory.csv``).
+        tau_i, xi_i, xe_i, ye_i, psie_i, F_i, N_i`` (the columns of ``trajectory.csv``).
         """
         names = table_columns(self.n)
         per_robot = np.stack([self.series(name) for name in TABLE_QUANTITIES.values()], axis=-1)

@@ -21,7 +21,7 @@ N); the smooth one is C^infinity, so N is continuous.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -200,7 +200,8 @@ class PathFollowingLaw:
         return phi_dot - gains.k4 * (state.r - phi) - (state.psi_e - sigma)
 
     def terms(self, state: ErrorState, F: Any, curvature: Callable[[Any], Any],
-              gains: GainsLike, ops: Ops) -> LawTerms:
+              gains: GainsLike, ops: Ops,
+              path_variables: Sequence[tuple[Any, Callable[[Any], Any]]] = ()) -> LawTerms:
         """Every term of Proposition 1 for one robot; phi_dot by the engine and the chain rule.
 
         Parameters
@@ -217,6 +218,11 @@ class PathFollowingLaw:
             The five gains.
         ops : Ops
             Symbolic engine.
+        path_variables : sequence of (symbol, callable), optional
+            Further symbols that ``curvature(s)`` depends on, each with its time
+            rate as a function of ``s_dot``. A general path gives ``c_c`` as a
+            symbol with rate ``(dc_c/ds) s_dot`` (or its parameter tau with rate
+            ``s_dot / |q'(tau)|``); lines and circles need none.
 
         Returns
         -------
@@ -228,8 +234,9 @@ class PathFollowingLaw:
         sigma = self.sigma(state.y_e, state.v, gains, ops)
         v_dot, _ = dynamics(F, 0)
         # phi does not depend on r, so phi_dot does not depend on N.
-        variables = [state.x_e, state.y_e, state.psi_e, state.v, state.s]
-        rates = [*error_rates, v_dot, s_dot]
+        variables = [state.x_e, state.y_e, state.psi_e, state.v, state.s,
+                     *(symbol for symbol, _ in path_variables)]
+        rates = [*error_rates, v_dot, s_dot, *(rate(s_dot) for _, rate in path_variables)]
         # sign(v) is piecewise constant: sigma moves only through y_e (chain rule).
         sigma_1, sigma_2 = self.sigma_slopes(state.y_e, state.v, gains, ops)
         y_e_dot = error_rates[1]

@@ -21,7 +21,8 @@ from cpfkit._arrays import readonly
 from cpfkit.errors import ScenarioError
 from cpfkit.symbolic.control_law import PathFollowingLaw, law_options
 from cpfkit.symbolic.functions import GAIN_NAMES
-from cpfkit.symbolic.robot import LEADER_NAMES, PATH_NAMES, ROBOT_GAIN_NAMES, STATE_NAMES
+from cpfkit.symbolic.path_family import ARC, CurveFamily, PathFamily
+from cpfkit.symbolic.robot import LEADER_NAMES, ROBOT_GAIN_NAMES, STATE_NAMES
 
 __all__ = ["FleetData"]
 
@@ -38,9 +39,11 @@ class FleetData:
     Parameters
     ----------
     paths : array_like, shape (n, 5)
-        Rows ``(x0, y0, h0, kappa, R)`` (see :func:`~cpfkit.symbolic.robot.path_vector`).
-    initial : array_like, shape (n, 6)
-        Rows ``(x, y, psi, v, r, s)`` at t = 0.
+        Each robot's ``path`` input in ``family``'s names: ``(x0, y0, h0, kappa, R)``
+        for lines and circles (:func:`~cpfkit.symbolic.robot.path_vector`),
+        ``(curve, ox, oy, scale, R)`` for copies of curves.
+    initial : array_like, shape (n, 7)
+        Rows ``(x, y, psi, v, r, s, tau)`` at t = 0.
     gains : array_like, shape (7,)
         ``(k1, k2, k3, k4, eps0, a, b)``.
     leader : array_like, shape (2,)
@@ -55,10 +58,12 @@ class FleetData:
         The law of Proposition 1 (the paper's sigma, or
         :class:`~cpfkit.symbolic.control_law.SmoothSigmaLaw`), checked against
         the gains with its ``check_gains``.
+    family : ArcFamily or CurveFamily, default ARC
+        What the rows of ``paths`` mean (:mod:`cpfkit.symbolic.path_family`).
 
     Examples
     --------
-    >>> f = FleetData(paths=[[2, 0, 1.57, 0.5, 2]], initial=[[0, 0, 0, 0.2, 0, 0]],
+    >>> f = FleetData(paths=[[2, 0, 1.57, 0.5, 2]], initial=[[0, 0, 0, 0.2, 0, 0, 0]],
     ...               gains=[1, 0.8, 1, 2, 0.5, 2, 1], leader=[0.1, 0], neighbours=[[]],
     ...               dt=0.01, steps=10)
     >>> f.n, f.csr()[0].tolist()
@@ -73,11 +78,14 @@ class FleetData:
     dt: float
     steps: int
     law: PathFollowingLaw = field(default_factory=PathFollowingLaw)
+    family: PathFamily = ARC
 
     def __post_init__(self) -> None:
         n = len(self.neighbours)
         object.__setattr__(self, "paths", _finite("fleet.paths", self.paths,
-                                                  (n, len(PATH_NAMES))))
+                                                  (n, len(self.family.names))))
+        if isinstance(self.family, CurveFamily):
+            _check_copies(self.paths, len(self.family.templates))
         object.__setattr__(self, "initial", _finite("fleet.initial", self.initial,
                                                     (n, len(STATE_NAMES))))
         object.__setattr__(self, "gains", _finite("fleet.gains", self.gains,
@@ -124,4 +132,16 @@ class FleetData:
         return {"paths": self.paths.tolist(), "initial": self.initial.tolist(),
                 "gains": self.gains.tolist(), "leader": self.leader.tolist(),
                 "neighbours": [list(r) for r in self.neighbours], "dt": self.dt,
-                "steps": self.steps, "law": law_options(self.law)}
+                "steps": self.steps, "law": law_options(self.law),
+                "family": self.family.describe()}
+
+
+def _check_copies(paths: np.ndarray, templates: int) -> None:
+    """Rows ``(curve, ox, oy, scale, R)``: a template index, scale > 0 and R > 0."""
+    for i, (curve, _, _, scale, radius) in enumerate(paths):
+        if not (curve == int(curve) and 0 <= curve < templates):
+            raise ScenarioError(f"fleet.paths[{i}] curve must be a template index in "
+                                f"0..{templates - 1}, got {curve!r}")
+        if not (scale > 0 and radius > 0):
+            raise ScenarioError(f"fleet.paths[{i}] must have scale > 0 and R > 0, got "
+                                f"scale {scale!r}, R {radius!r}")

@@ -7,13 +7,15 @@ by their start point, start heading and curvature (see
 Both have named inputs and outputs and take the gains as inputs, so one
 Function serves every gain set.
 
-The curvature is an input that is constant along the path (lines and
-circles); ``d c_c / ds = 0`` therefore enters ``phi_dot``.
+In :func:`law_function` and :func:`controller_function` the curvature is an
+input that is constant along the path (lines and circles), so ``d c_c / ds = 0``
+enters ``phi_dot``; :func:`curve_law_function` takes ``dc_c/ds`` as well, for
+general paths (:mod:`cpfkit.symbolic.curve`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import lru_cache
 from types import SimpleNamespace
 
@@ -30,10 +32,12 @@ from cpfkit.symbolic.path import arc_tangent_angle
 __all__ = [
     "CONTROLLER_INPUTS",
     "CONTROLLER_OUTPUTS",
+    "CURVE_LAW_INPUTS",
     "GAIN_NAMES",
     "LAW_INPUTS",
     "LAW_OUTPUTS",
     "controller_function",
+    "curve_law_function",
     "evaluate",
     "law_function",
     "law_symbols",
@@ -41,6 +45,8 @@ __all__ = [
 
 GAIN_NAMES = ("k1", "k2", "k3", "k4", "eps0")
 LAW_INPUTS = ("x_e", "y_e", "psi_e", "v", "r", "s", "F", "c_c", *GAIN_NAMES)
+#: Inputs of :func:`curve_law_function`: :data:`LAW_INPUTS` and ``dc_ds``.
+CURVE_LAW_INPUTS = (*LAW_INPUTS, "dc_ds")
 LAW_OUTPUTS = ("s_dot", "sigma", "delta", "phi", "phi_dot", "N")
 CONTROLLER_INPUTS = ("x", "y", "psi", "v", "r", "s", "x0", "y0", "h0", "kappa", "F",
                      *GAIN_NAMES)
@@ -76,15 +82,35 @@ def law_function(law: PathFollowingLaw = _DEFAULT_LAW, name: str = "cpf_law") ->
     >>> float(out["s_dot"]), float(out["N"])
     (1.0, 0.0)
     """
-    if is_cacheable(law):
-        return _cached_law_function(law, name)
-    return _build_law_function(law, name)
+    return _law(law, name, varying=False)
 
+
+def curve_law_function(law: PathFollowingLaw = _DEFAULT_LAW,
+                       name: str = "cpf_curve_law") -> ca.Function:
+    """Proposition 1 in path-frame coordinates on a path of varying curvature.
+
+    As :func:`law_function`, with one more input ``dc_ds``: the curvature ``c_c``
+    at the frame is a variable of the closed loop whose time rate is
+    ``(dc_c/ds) s_dot``, so that phi_dot (and N) contain the ``dc_c/ds`` term of
+    a general path. With ``dc_ds = 0`` it is :func:`law_function`.
+
+    Returns
+    -------
+    casadi.Function
+        Inputs :data:`CURVE_LAW_INPUTS`, outputs :data:`LAW_OUTPUTS`.
+    """
+    return _law(law, name, varying=True)
+
+
+def _law(law: PathFollowingLaw, name: str, varying: bool) -> ca.Function:
+    if is_cacheable(law):
+        return _cached_law_function(law, name, varying)
+    return _build_law_function(law, name, varying)
 
 
 @lru_cache(maxsize=LAW_CACHE_SIZE)
-def _cached_law_function(law: PathFollowingLaw, name: str) -> ca.Function:
-    return _build_law_function(law, name)
+def _cached_law_function(law: PathFollowingLaw, name: str, varying: bool) -> ca.Function:
+    return _build_law_function(law, name, varying)
 
 
 def law_symbols() -> tuple[ErrorState, dict[str, ca.SX], SimpleNamespace]:
@@ -94,12 +120,19 @@ def law_symbols() -> tuple[ErrorState, dict[str, ca.SX], SimpleNamespace]:
     return state, sym, SimpleNamespace(**{g: sym[g] for g in GAIN_NAMES})
 
 
-def _build_law_function(law: PathFollowingLaw, name: str) -> ca.Function:
+def _build_law_function(law: PathFollowingLaw, name: str, varying: bool) -> ca.Function:
+    """The law with a constant curvature input, or (``varying``) one moving at dc_ds s_dot."""
     state, sym, gains = law_symbols()
-    terms = law.terms(state, sym["F"], lambda s: sym["c_c"], gains, CASADI)
-    outputs = [getattr(terms, o) for o in LAW_OUTPUTS]
-    return ca.Function(name, [sym[i] for i in LAW_INPUTS], outputs,
-                       list(LAW_INPUTS), list(LAW_OUTPUTS))
+    inputs, names = [sym[i] for i in LAW_INPUTS], list(LAW_INPUTS)
+    moving: list[tuple[ca.SX, Callable[[ca.SX], ca.SX]]] = []
+    if varying:
+        dc_ds = ca.SX.sym("dc_ds")
+        inputs, names = [*inputs, dc_ds], list(CURVE_LAW_INPUTS)
+        moving = [(sym["c_c"], lambda s_dot: dc_ds * s_dot)]
+    terms = law.terms(state, sym["F"], lambda s: sym["c_c"], gains, CASADI,
+                      path_variables=moving)
+    return ca.Function(name, inputs, [getattr(terms, o) for o in LAW_OUTPUTS], names,
+                       list(LAW_OUTPUTS))
 
 
 def controller_function(law: PathFollowingLaw = _DEFAULT_LAW,

@@ -21,9 +21,12 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import casadi as ca
+import numpy as np
+
 from cpfkit._validate import finite_real, positive_finite
 from cpfkit.errors import ScenarioError
-from cpfkit.symbolic.backend import Ops
+from cpfkit.symbolic.backend import CASADI, Ops
 
 __all__ = ["Circle", "Line", "Path", "arc_position", "arc_tangent_angle"]
 
@@ -58,6 +61,21 @@ class _ConstantCurvature:
     def xi(self, s: Any) -> Any:
         """Coordination parameter ``xi = s / R`` (Section III)."""
         return s / self.radius
+
+    def parameter_at(self, s: float) -> float:
+        """The curve parameter at arc length ``s``: s itself (the path is unit speed)."""
+        return float(s)
+
+    def points(self, tau: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``p(tau)`` [m] at each abscissa (numpy), as :meth:`position` gives it."""
+        t = np.asarray(tau, dtype=float)
+        x, y = self.position(ca.DM(t.reshape(1, -1)), CASADI)
+        return (np.asarray(x, dtype=float).reshape(t.shape),
+                np.asarray(y, dtype=float).reshape(t.shape))
+
+    def curvature_at(self, tau: Any) -> np.ndarray:
+        """``c_c`` at each abscissa (numpy): the constant curvature."""
+        return np.full(np.shape(tau), self.arc()[3])
 
 
 def arc_position(s: Any, x0: Any, y0: Any, h0: Any, kappa: Any, ops: Ops) -> tuple[Any, Any]:

@@ -10,12 +10,17 @@ Every Function has the same vector inputs, in this order:
 ========  =====  ==========================================================
 name      size   entries
 ========  =====  ==========================================================
-state     6      :data:`STATE_NAMES` ``x, y, psi, v, r, s``
-path      5      :data:`PATH_NAMES` ``x0, y0, h0, kappa, R`` (``R = ds/dxi``)
+state     7      :data:`STATE_NAMES` ``x, y, psi, v, r, s, tau``
+path      5      the family's names (:mod:`cpfkit.symbolic.path_family`): lines and
+                 circles ``x0, y0, h0, kappa, R``; curves ``curve, ox, oy, scale, R``
+                 (``R = ds/dxi`` in both)
 gains     7      :data:`ROBOT_GAIN_NAMES` ``k1, k2, k3, k4, eps0, a, b``
 leader    2      :data:`LEADER_NAMES` ``v_L, v_L_dot``
 lxi       1      ``(L xi)_i = sum_{j in J_i} (xi_i - xi_j)``
 ========  =====  ==========================================================
+
+``s`` is the arc length of the virtual target and ``tau`` its curve parameter,
+which moves at ``s_dot / |q'(tau)|`` (on lines and circles ``tau = s``).
 
 The fleet couples robots only through ``lxi``; a fleet step is a loop over
 robots (see the C driver ``cpf.c``), never one flattened expression.
@@ -34,10 +39,11 @@ from cpfkit.symbolic.backend import CASADI
 from cpfkit.symbolic.control_law import PathFollowingLaw, is_cacheable
 from cpfkit.symbolic.coordination_law import CoordinationLaw
 from cpfkit.symbolic.frenet import heading_from_frame
-from cpfkit.symbolic.functions import GAIN_NAMES, controller_function
+from cpfkit.symbolic.functions import GAIN_NAMES
 from cpfkit.symbolic.kinematics import ErrorState, dynamics, unicycle
 from cpfkit.symbolic.lyapunov import backstepping_lyapunov, lyapunov
-from cpfkit.symbolic.path import Circle, Line, arc_tangent_angle
+from cpfkit.symbolic.path import Circle, Line
+from cpfkit.symbolic.path_family import ARC, ARC_PATH_NAMES, PathFamily
 
 __all__ = [
     "CONTROL_NAMES",
@@ -53,8 +59,9 @@ __all__ = [
     "robot_functions",
 ]
 
-STATE_NAMES = ("x", "y", "psi", "v", "r", "s")
-PATH_NAMES = ("x0", "y0", "h0", "kappa", "R")
+STATE_NAMES = ("x", "y", "psi", "v", "r", "s", "tau")
+#: The ``path`` input of lines and circles (:data:`~cpfkit.symbolic.path_family.ARC`).
+PATH_NAMES = ARC_PATH_NAMES
 #: The ``gains`` input: Proposition 1's gains (:data:`~cpfkit.symbolic.functions.GAIN_NAMES`),
 #: then the coordination gains a, b of (16)-(18).
 ROBOT_GAIN_NAMES = (*GAIN_NAMES, "a", "b")
@@ -91,40 +98,37 @@ def rk4_step(rate: Callable[[Any], Any], y: Any, h: Any) -> Any:
     return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def _inputs() -> dict[str, ca.SX]:
-    sizes = (len(STATE_NAMES), len(PATH_NAMES), len(ROBOT_GAIN_NAMES), len(LEADER_NAMES), 1)
+def _inputs(family: PathFamily) -> dict[str, ca.SX]:
+    sizes = (len(STATE_NAMES), len(family.names), len(ROBOT_GAIN_NAMES), len(LEADER_NAMES), 1)
     return {name: ca.SX.sym(name, size) for name, size in zip(INPUT_NAMES, sizes, strict=True)}
 
 
-def _closed_loop(law: PathFollowingLaw, state: Any, path: Any, gains: Any, leader: Any,
-                 lxi: Any) -> tuple[dict[str, Any], Any]:
+def _closed_loop(law: PathFollowingLaw, family: PathFamily, state: Any, path: Any, gains: Any,
+                 leader: Any, lxi: Any) -> tuple[dict[str, Any], Any]:
     """Controller outputs and state rate of one robot under ``law``, as SX expressions."""
     st = dict(zip(STATE_NAMES, ca.vertsplit(state), strict=True))
-    pa = dict(zip(PATH_NAMES, ca.vertsplit(path), strict=True))
+    pa = dict(zip(family.names, ca.vertsplit(path), strict=True))
     ga = dict(zip(ROBOT_GAIN_NAMES, ca.vertsplit(gains), strict=True))
     v_L, v_L_dot = ca.vertsplit(leader)
     coord = _LAW.terms(st["s"], st["v"], pa["R"], lxi, v_L, v_L_dot, ga["a"], ga["b"], CASADI)
-    pf = controller_function(law)(
-        x=st["x"], y=st["y"], psi=st["psi"], v=st["v"], r=st["r"], s=st["s"],
-        x0=pa["x0"], y0=pa["y0"], h0=pa["h0"], kappa=pa["kappa"], F=coord.F,
-        **{g: ga[g] for g in GAIN_NAMES})
+    pf = family.controller(law, st, pa, coord.F, ga)
     errors = ErrorState(pf["x_e"], pf["y_e"], pf["psi_e"], st["v"], st["r"], st["s"])
     values = {"F": coord.F, "N": pf["N"], "s_dot": pf["s_dot"], "x_e": pf["x_e"],
               "y_e": pf["y_e"], "psi_e": pf["psi_e"], "xi": coord.xi, "eta": coord.eta,
               "V": lyapunov(errors, pf["sigma"]),
               "V2": backstepping_lyapunov(errors, pf["sigma"], pf["phi"])}
     # cos psi and sin psi from the frame the controller already rotated into (no new sine)
-    heading = heading_from_frame(arc_tangent_angle(st["s"], pa["h0"], pa["kappa"]),
-                                 pf["psi_e"], CASADI)
+    heading = heading_from_frame(pf["psi_T"], pf["psi_e"], CASADI)
     x_dot, y_dot, psi_dot = unicycle(st["v"], st["psi"], st["r"], CASADI, heading)
     v_dot, r_dot = dynamics(coord.F, pf["N"])
-    rate = ca.vertcat(x_dot, y_dot, psi_dot, v_dot, r_dot, pf["s_dot"])
+    # The curve parameter moves at s_dot / |q'(tau)| (|q'| = 1 on lines and circles).
+    rate = ca.vertcat(x_dot, y_dot, psi_dot, v_dot, r_dot, pf["s_dot"],
+                      pf["s_dot"] / pf["speed"])
     return values, rate
 
 
-
-def robot_functions(law: PathFollowingLaw | None = None, *, prefix: str = "cpf_gen_"
-                    ) -> dict[str, ca.Function]:
+def robot_functions(law: PathFollowingLaw | None = None, *, family: PathFamily = ARC,
+                    prefix: str = "cpf_gen_") -> dict[str, ca.Function]:
     """The five per-robot CasADi Functions that are exported as C.
 
     Parameters
@@ -133,6 +137,10 @@ def robot_functions(law: PathFollowingLaw | None = None, *, prefix: str = "cpf_g
         The path-following law (default: the paper's, ``PathFollowingLaw()``;
         :class:`~cpfkit.symbolic.control_law.SmoothSigmaLaw` for the smooth
         sigma). Laws compare by value, so equal laws share one cached set.
+    family : ArcFamily or CurveFamily, optional
+        What the ``path`` input means (default: lines and circles,
+        :data:`~cpfkit.symbolic.path_family.ARC`); a
+        :class:`~cpfkit.symbolic.path_family.CurveFamily` bakes its templates in.
     prefix : str, optional
         Prefix of the Function names (and so of the C symbols).
 
@@ -154,7 +162,7 @@ def robot_functions(law: PathFollowingLaw | None = None, *, prefix: str = "cpf_g
     Examples
     --------
     >>> f = robot_functions()["controller"]
-    >>> out = f(state=[0, 0, 0, 1, 0, 0], path=[0, 0, 0, 0, 1],
+    >>> out = f(state=[0, 0, 0, 1, 0, 0, 0], path=[0, 0, 0, 0, 1],
     ...         gains=[1, 0.8, 1, 2, 0.5, 2, 1], leader=[1, 0], lxi=0)
     >>> [float(c) for c in out["control"].nonzeros()]  # on the path at the leader speed
     [0.0, 0.0, 1.0]
@@ -163,19 +171,21 @@ def robot_functions(law: PathFollowingLaw | None = None, *, prefix: str = "cpf_g
     if not isinstance(law, PathFollowingLaw):
         raise TypeError(f"law must be a PathFollowingLaw, got {law!r}")
     if is_cacheable(law):
-        return _cached_robot_functions(law, prefix)
-    return _build_robot_functions(law, prefix)
+        return _cached_robot_functions(law, family, prefix)
+    return _build_robot_functions(law, family, prefix)
 
 
 @lru_cache(maxsize=LAW_CACHE_SIZE)
-def _cached_robot_functions(law: PathFollowingLaw, prefix: str) -> dict[str, ca.Function]:
-    return _build_robot_functions(law, prefix)
+def _cached_robot_functions(law: PathFollowingLaw, family: PathFamily, prefix: str
+                            ) -> dict[str, ca.Function]:
+    return _build_robot_functions(law, family, prefix)
 
 
-def _build_robot_functions(law: PathFollowingLaw, prefix: str) -> dict[str, ca.Function]:
-    sym = _inputs()
+def _build_robot_functions(law: PathFollowingLaw, family: PathFamily, prefix: str
+                           ) -> dict[str, ca.Function]:
+    sym = _inputs(family)
     args = [sym[n] for n in INPUT_NAMES]
-    values, rate = _closed_loop(law, *args)
+    values, rate = _closed_loop(law, family, *args)
     opts = {"cse": True}
     controller = ca.Function(
         f"{prefix}controller", args,

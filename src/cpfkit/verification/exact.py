@@ -218,7 +218,8 @@ def residual(expr: Any) -> Any:
 
 
 _UNARY = {ca.OP_NEG: lambda x: -x, ca.OP_SIN: sp.sin, ca.OP_COS: sp.cos, ca.OP_SQRT: sp.sqrt,
-          ca.OP_SQ: lambda x: x**2, ca.OP_FABS: sp.Abs, ca.OP_SIGN: sp.sign,
+          ca.OP_SQ: lambda x: x**2, ca.OP_TWICE: lambda x: 2 * x, ca.OP_FABS: sp.Abs,
+          ca.OP_SIGN: sp.sign,
           ca.OP_INV: lambda x: 1 / x, ca.OP_ATAN: sp.atan, ca.OP_TAN: sp.tan,
           ca.OP_ASIN: sp.asin, ca.OP_ACOS: sp.acos, ca.OP_EXP: sp.exp, ca.OP_LOG: sp.log,
           ca.OP_CEIL: sp.ceiling, ca.OP_FLOOR: sp.floor, ca.OP_ASSIGN: lambda x: x,

@@ -3,8 +3,8 @@
 =====  ============  ==========================================================
 id     equation      statement
 =====  ============  ==========================================================
-P1     Sec. II       lines and circles are arc-length paths with psi_T' = c_c
-K1     (1)           eq. (1) follows from the unicycle and the moving frame
+P1     Sec. II       lines, circles and q(tau) give arc-length frames, psi_T' = c_c
+K1     (1)           eq. (1) follows from the unicycle and the moving frame, on q(tau) too
 V1     (5), (6)      with r = phi and s_dot from (4), V_dot = (6), each term <= 0
 V2     (3), (6)      with N from (3), dV2/dt = (6) - k4 (r - phi)**2 (y_e != 0)
 A1     Prop. 1       closed-form slopes sigma', sigma'' of the approach angle
@@ -43,6 +43,7 @@ from cpfkit.symbolic.lyapunov import (
     lyapunov_rate_claimed,
     lyapunov_rate_terms,
 )
+from cpfkit.verification import curves as _curves
 from cpfkit.verification.exact import (
     casadi_to_sympy,
     error_state,
@@ -86,7 +87,10 @@ def _line_of_the_code(symbols: dict[str, Any]) -> tuple[list[Any], list[Any]]:
        "lines and circles p(s) = p0 + s sinc(kappa s/2) (cos, sin)(h0 + kappa s/2) have unit "
        "tangent (cos psi_T, sin psi_T) and psi_T' = c_c = kappa; kappa -> 0 gives the line that "
        "the code evaluates at kappa = 0; the controller's chord form of (x_e, y_e) is the frame "
-       "rotation of (x, y) - p(s)")
+       "rotation of (x, y) - p(s); a general path q(tau) has ds/dtau = |q'|, unit tangent "
+       "q'/|q'| = (cos psi_T, sin psi_T), d psi_T/ds = c_c = (x'y'' - y'x'')/|q'|^3 and "
+       "dc_c/ds = (dc_c/dtau)/|q'|, in sympy and in the CasADi geometry the code evaluates",
+       cost=0.3)
 def _check_path_geometry(ctx: VerifyContext) -> Outcome:
     s, x0, y0, h0, x, y = sp.symbols("s x0 y0 h0 x y", real=True)
     kappa = sp.Symbol("kappa", nonzero=True, real=True)
@@ -117,15 +121,20 @@ def _check_path_geometry(ctx: VerifyContext) -> Outcome:
             if res != 0:
                 return Outcome(False, f"{name} of the chord form differs from the rotated "
                                       f"p - p(s) by {_show(res)} (kappa = {k})")
+    general = _curves.curve_frame_outcome()
+    if not general.passed:
+        return general
     return Outcome(True, "p'(s) = (cos psi_T, sin psi_T) and psi_T' = kappa for kappa != 0 "
                          "and for the code's line at kappa = 0; the kappa -> 0 limits of x(s) "
                          "and y(s) are that line; the chord form of (x_e, y_e) equals the "
-                         "rotation of (x, y) - p(s) by -psi_T, for both")
+                         "rotation of (x, y) - p(s) by -psi_T, for both; " + general.detail)
 
 
 @claim("K1", "(1)", "exact",
        "eq. (1) follows from x' = v cos psi, y' = v sin psi, psi' = r and the Serret-Frenet "
-       "frame of a general path with curvature c_c(s)")
+       "frame of an arc-length path with curvature c_c(s), and of a general path q(tau) whose "
+       "parameter moves at tau_dot = s_dot/|q'(tau)|, with c_c(tau) = (x'y'' - y'x'')/|q'|^3",
+       cost=0.3)
 def _check_kinematics(ctx: VerifyContext) -> Outcome:
     x, y, psi, v, r, s, s_dot = sp.symbols("x y psi v r s s_dot", real=True)
     px, py, psi_T = (sp.Function(n)(s) for n in ("p_x", "p_y", "psi_T"))
@@ -143,7 +152,11 @@ def _check_kinematics(ctx: VerifyContext) -> Outcome:
         res = residual(sp.expand_trig(sp.expand(d - c)))
         if res != 0:
             return Outcome(False, f"{name} differs from eq. (1) by {_show(res)}")
-    return Outcome(True, "x_e', y_e', psi_e' of the moving frame equal eq. (1) identically")
+    general = _curves.curve_kinematics_outcome()
+    if not general.passed:
+        return general
+    return Outcome(True, "arc-length frame with c_c(s): x_e', y_e', psi_e' of the moving frame "
+                         "equal eq. (1) identically; " + general.detail)
 
 
 def _opaque_sigma(law: PathFollowingLaw) -> PathFollowingLaw:
@@ -651,3 +664,4 @@ def _check_engines_agree(ctx: VerifyContext) -> Outcome:
               f"< {_N1_QUOTIENT_MIN:.0e} skipped), independent typing of the paper, max "
               f"{worst['physics'][0]:.1e} in {worst['physics'][1]} (tol {_N1_TOL:.0e})")
     return Outcome(not failed, "".join(f"{part} part fails; " for part in failed) + detail)
+

@@ -137,8 +137,9 @@ class ClaimResult:
                 "passed": self.passed, "detail": self.detail, "seconds": self.seconds}
 
 
-#: Modules whose import registers claims, in report order.
-_CLAIM_MODULES = ("cpfkit.verification.path_following", "cpfkit.verification.coordination")
+#: Modules whose import registers claims, in report order (:func:`report_order`).
+_CLAIM_MODULES = ("cpfkit.verification.path_following", "cpfkit.verification.curves",
+                  "cpfkit.verification.coordination")
 
 #: Registered claims by id, in registration order.
 CLAIMS: dict[str, Claim] = {}
@@ -181,12 +182,20 @@ def _check_group(ids: tuple[str, ...], context: VerifyContext) -> list[ClaimResu
     return [_check(cid, context) for cid in ids]
 
 
+def report_order() -> list[str]:
+    """Every registered claim id in report order: by module of :data:`_CLAIM_MODULES`, then
+    in the order each module registers them (whichever module was imported first)."""
+    rank = {name: k for k, name in enumerate(_CLAIM_MODULES)}
+    return sorted(CLAIMS, key=lambda c: rank.get(CLAIMS[c].check.__module__, len(rank)))
+
+
 def _requested(ids: Iterable[str] | None) -> list[str]:
     _load_claims()
-    wanted = list(CLAIMS) if ids is None else list(dict.fromkeys(ids))
+    wanted = report_order() if ids is None else list(dict.fromkeys(ids))
     unknown = [i for i in wanted if i not in CLAIMS]
     if unknown:
-        raise ClaimError(f"claim must be one of {', '.join(CLAIMS)}; got {', '.join(unknown)}")
+        raise ClaimError(f"claim must be one of {', '.join(report_order())}; got "
+                         f"{', '.join(unknown)}")
     return wanted
 
 
@@ -198,7 +207,7 @@ def _groups(wanted: list[str]) -> list[tuple[str, ...]]:
         while CLAIMS[root].shares is not None:
             root = CLAIMS[root].shares  # type: ignore[assignment]
         groups.setdefault(root, []).append(cid)
-    order = list(CLAIMS)
+    order = report_order()
     tasks = [tuple(sorted(g, key=order.index)) for g in groups.values()]
     return sorted(tasks, key=lambda g: -sum(CLAIMS[c].cost for c in g))
 

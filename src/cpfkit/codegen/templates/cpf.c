@@ -14,28 +14,34 @@
 
 #define CPF_MAX(a, b) ((a) > (b) ? (a) : (b))
 /* Work sizes of the generated functions (+1: C has no zero-length arrays). */
-#define CPF_SZ_ARG CPF_MAX(CPF_MAX(cpf_gen_controller_SZ_ARG, cpf_gen_rhs_SZ_ARG), \
-                           CPF_MAX(cpf_gen_rk4_SZ_ARG, cpf_gen_xi_SZ_ARG))
-#define CPF_SZ_RES CPF_MAX(CPF_MAX(cpf_gen_controller_SZ_RES, cpf_gen_rhs_SZ_RES), \
-                           CPF_MAX(cpf_gen_rk4_SZ_RES, cpf_gen_xi_SZ_RES))
-#define CPF_SZ_IW (CPF_MAX(CPF_MAX(cpf_gen_controller_SZ_IW, cpf_gen_rhs_SZ_IW), \
-                           CPF_MAX(cpf_gen_rk4_SZ_IW, cpf_gen_xi_SZ_IW)) + 1)
-#define CPF_SZ_W (CPF_MAX(CPF_MAX(cpf_gen_controller_SZ_W, cpf_gen_rhs_SZ_W), \
-                          CPF_MAX(cpf_gen_rk4_SZ_W, cpf_gen_xi_SZ_W)) + 1)
+#define CPF_MAX5(f, w) CPF_MAX(CPF_MAX(CPF_MAX(f##controller_##w, f##rhs_##w), \
+                                      CPF_MAX(f##rk4_##w, f##xi_##w)), f##lyapunov_##w)
+#define CPF_SZ_ARG CPF_MAX5(cpf_gen_, SZ_ARG)
+#define CPF_SZ_RES CPF_MAX5(cpf_gen_, SZ_RES)
+#define CPF_SZ_IW (CPF_MAX5(cpf_gen_, SZ_IW) + 1)
+#define CPF_SZ_W (CPF_MAX5(cpf_gen_, SZ_W) + 1)
+/* Entries of the state and path vectors of the generated functions. */
+#define CPF_NX 7
+#define CPF_NP 5
 
 typedef int (*cpf_gen_fn)(const casadi_real **arg, casadi_real **res, casadi_int *iw,
                           casadi_real *w, int mem);
 
 static void cpf_pack_state(const cpf_state *s, casadi_real *out) {
   out[0] = s->x; out[1] = s->y; out[2] = s->psi; out[3] = s->v; out[4] = s->r; out[5] = s->s;
+  out[6] = s->tau;
 }
 
 static void cpf_unpack_state(const casadi_real *in, cpf_state *s) {
   s->x = in[0]; s->y = in[1]; s->psi = in[2]; s->v = in[3]; s->r = in[4]; s->s = in[5];
+  s->tau = in[6];
 }
 
 static void cpf_pack_path(const cpf_path *p, casadi_real *out) {
-  out[0] = p->x0; out[1] = p->y0; out[2] = p->h0; out[3] = p->kappa; out[4] = p->R;
+  int k = 0;
+#define CPF_PACK_FIELD(name) out[k++] = p->name;
+  CPF_PATH_FIELDS(CPF_PACK_FIELD)
+#undef CPF_PACK_FIELD
 }
 
 static void cpf_pack_gains(const cpf_gains *g, casadi_real *out) {
@@ -71,7 +77,7 @@ static int cpf_call(cpf_gen_fn fn, const cpf_state *state, const cpf_path *path,
   casadi_real *res[CPF_SZ_RES];
   casadi_int iw[CPF_SZ_IW];
   casadi_real w[CPF_SZ_W];
-  casadi_real st[6], pa[5], ga[7], le[2];
+  casadi_real st[CPF_NX], pa[CPF_NP], ga[7], le[2];
   int k;
   cpf_pack_state(state, st);
   cpf_pack_path(path, pa);
@@ -104,7 +110,7 @@ int cpf_controller(const cpf_state *state, const cpf_path *path, const cpf_gains
 
 int cpf_rhs(const cpf_state *state, const cpf_path *path, const cpf_gains *gains,
             const cpf_leader *leader, cpf_real lxi, cpf_state *rate) {
-  casadi_real out[6];
+  casadi_real out[CPF_NX];
   int rc;
   if (!state || !path || !gains || !leader || !rate) return CPF_EARG;
   if (!cpf_gains_valid(gains)) return CPF_EARG;
@@ -115,7 +121,7 @@ int cpf_rhs(const cpf_state *state, const cpf_path *path, const cpf_gains *gains
 
 int cpf_rk4_step(const cpf_state *state, const cpf_path *path, const cpf_gains *gains,
                  const cpf_leader *leader, cpf_real lxi, cpf_real h, cpf_state *next) {
-  casadi_real out[6];
+  casadi_real out[CPF_NX];
   int rc;
   if (!state || !path || !gains || !leader || !next) return CPF_EARG;
   if (!cpf_gains_valid(gains)) return CPF_EARG;
@@ -140,7 +146,7 @@ cpf_real cpf_xi(const cpf_state *state, const cpf_path *path) {
   casadi_real *res[CPF_SZ_RES];
   casadi_int iw[CPF_SZ_IW];
   casadi_real w[CPF_SZ_W];
-  casadi_real st[6], pa[5], xi = 0;
+  casadi_real st[CPF_NX], pa[CPF_NP], xi = 0;
   int k;
   cpf_pack_state(state, st);
   cpf_pack_path(path, pa);
@@ -168,6 +174,15 @@ static cpf_real cpf_fleet_lxi(const cpf_fleet *fleet, int i, const cpf_work *wor
   return total;
 }
 
+#ifdef CPF_PATH_CURVE
+/* A copy of a template: curve a whole template index, scale and R finite and > 0. */
+static int cpf_path_valid(const cpf_path *p) {
+  if (!(p->curve >= 0 && p->curve < CPF_PATH_CURVES)) return 0;
+  if ((cpf_real)(int)p->curve != p->curve) return 0; /* a whole index (in range: no overflow) */
+  return isfinite(p->scale) && p->scale > 0 && isfinite(p->R) && p->R > 0;
+}
+#endif
+
 int cpf_fleet_check(const cpf_fleet *fleet) {
   int i, e;
   if (!fleet || fleet->n < 0) return CPF_EARG;
@@ -176,6 +191,9 @@ int cpf_fleet_check(const cpf_fleet *fleet) {
   if (!fleet->paths || !fleet->nbr_start || fleet->nbr_start[0] != 0) return CPF_EARG;
   for (i = 0; i < fleet->n; ++i) {
     if (fleet->nbr_start[i + 1] < fleet->nbr_start[i]) return CPF_EARG;
+#ifdef CPF_PATH_CURVE
+    if (!cpf_path_valid(&fleet->paths[i])) return CPF_EARG;
+#endif
   }
   if (fleet->nbr_start[fleet->n] > 0 && !fleet->nbr) return CPF_EARG;
   for (e = 0; e < fleet->nbr_start[fleet->n]; ++e) {
@@ -188,6 +206,7 @@ int cpf_fleet_check(const cpf_fleet *fleet) {
 static void cpf_axpy(cpf_state *out, const cpf_state *y, cpf_real c, const cpf_state *k) {
   out->x = y->x + c * k->x; out->y = y->y + c * k->y; out->psi = y->psi + c * k->psi;
   out->v = y->v + c * k->v; out->r = y->r + c * k->r; out->s = y->s + c * k->s;
+  out->tau = y->tau + c * k->tau;
 }
 
 /*
@@ -200,7 +219,7 @@ typedef struct {
   casadi_real *res[CPF_SZ_RES], *res_xi[CPF_SZ_RES];
   casadi_int iw[CPF_SZ_IW];
   casadi_real w[CPF_SZ_W];
-  casadi_real st[6], pa[5], ga[7], le[2], lxi, rate[6], xi;
+  casadi_real st[CPF_NX], pa[CPF_NP], ga[7], le[2], lxi, rate[CPF_NX], xi;
 } cpf_frame;
 
 static void cpf_frame_init(cpf_frame *f, const cpf_fleet *fleet) {

@@ -10,9 +10,15 @@
  * Units: m, s, rad; mass and inertia are 1 (eq. 2). Conventions:
  *   - path frame {T}: x_e along the tangent, y_e to its left,
  *     psi_e = psi - psi_T wrapped to (-pi, pi];
- *   - a path of constant curvature starts at (x0, y0) with heading h0 and has
- *     curvature kappa (+1/R counter-clockwise circle, -1/R clockwise, 0 line);
- *     R = ds/dxi is the radius of a circle and 1 for a line;
+ *   - cpf_path's fields are those of the package's path family (CPF_PATH_FIELDS
+ *     in cpf_config.h). Lines and circles (CPF_PATH_ARC): a path of constant
+ *     curvature starts at (x0, y0) with heading h0 and has curvature kappa
+ *     (+1/R counter-clockwise circle, -1/R clockwise, 0 line); R = ds/dxi is the
+ *     radius of a circle and 1 for a line. Curves (CPF_PATH_CURVE): the robot
+ *     follows (ox, oy) + scale * q_curve(tau), a copy of template curve `curve`
+ *     (0-based, CPF_PATH_CURVES of them, baked into cpf_gen.c), with R = ds/dxi;
+ *   - the state holds the arc length s of the virtual target and its curve
+ *     parameter tau, which moves at s_dot / |q'(tau)| (tau = s on lines and circles);
  *   - xi = s / R is the path parameter the robots exchange; v_L is its rate;
  *   - neighbours: j is in J_i when robot i receives xi_j from robot j, and
  *     lxi = (L xi)_i = sum over j in J_i of (xi_i - xi_j).
@@ -34,15 +40,20 @@ extern "C" {
 #define CPF_OK 0
 #define CPF_EARG 1
 
-/** State of one robot: pose (x, y, psi), speed v, yaw rate r, abscissa s of {T}. */
+/**
+ * State of one robot: pose (x, y, psi), speed v, yaw rate r, arc length s of the
+ * virtual target and its curve parameter tau.
+ */
 typedef struct {
-  cpf_real x, y, psi, v, r, s;
+  cpf_real x, y, psi, v, r, s, tau;
 } cpf_state;
 
-/** A line or circle: start point, start heading, curvature and R = ds/dxi. */
+#define CPF_REAL_FIELD(name) cpf_real name;
+/** The path of one robot, in the fields of the package's family (see above). */
 typedef struct {
-  cpf_real x0, y0, h0, kappa, R;
+  CPF_PATH_FIELDS(CPF_REAL_FIELD)
 } cpf_path;
+#undef CPF_REAL_FIELD
 
 /** Gains of Proposition 1 (k1..k4, eps0) and of eq. 18 (a, b). */
 typedef struct {
@@ -124,7 +135,8 @@ cpf_real cpf_laplacian_row(cpf_real xi_i, const cpf_real *xi_neighbours, int cou
 
 /**
  * CPF_OK if the fleet is well formed (n >= 0, non-NULL arrays, indices in range,
- * gains in the law's domain).
+ * gains in the law's domain; for curves, each path's curve a template index and
+ * its scale and R finite and > 0).
  */
 int cpf_fleet_check(const cpf_fleet *fleet);
 

@@ -4,7 +4,7 @@
  * by the only argument).
  *
  * Columns: t, then for each robot i (1-based)
- *   x_i, y_i, psi_i, v_i, r_i, s_i, xi_i, xe_i, ye_i, psie_i, F_i, N_i.
+ *   x_i, y_i, psi_i, v_i, r_i, s_i, tau_i, xi_i, xe_i, ye_i, psie_i, F_i, N_i.
  *
  * Build with -D_GNU_SOURCE -DCPF_TRAP_FE to trap the floating-point
  * exceptions FE_INVALID, FE_DIVBYZERO and FE_OVERFLOW (glibc's
@@ -24,12 +24,12 @@ static cpf_control control[CPF_SCENARIO_N];
 static cpf_diagnostics diagnostics[CPF_SCENARIO_N];
 
 static void write_header(FILE *out) {
-  static const char *const names[] = {"x", "y", "psi", "v", "r", "s", "xi",
+  static const char *const names[] = {"x", "y", "psi", "v", "r", "s", "tau", "xi",
                                       "xe", "ye", "psie", "F", "N"};
   int i, c;
   fputs("t", out);
   for (i = 0; i < CPF_SCENARIO_N; ++i) {
-    for (c = 0; c < 12; ++c) fprintf(out, ",%s_%d", names[c], i + 1);
+    for (c = 0; c < 13; ++c) fprintf(out, ",%s_%d", names[c], i + 1);
   }
   fputc('\n', out);
 }
@@ -42,6 +42,7 @@ static void write_row(FILE *out, double t) {
     const cpf_diagnostics *d = &diagnostics[i];
     fprintf(out, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g", (double)s->x, (double)s->y,
             (double)s->psi, (double)s->v, (double)s->r, (double)s->s);
+    fprintf(out, ",%.17g", (double)s->tau);
     fprintf(out, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g", (double)d->xi, (double)d->x_e,
             (double)d->y_e, (double)d->psi_e, (double)control[i].F, (double)control[i].N);
   }
