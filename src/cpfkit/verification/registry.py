@@ -305,6 +305,11 @@ class ClaimRun:
 
     def __enter__(self) -> ClaimRun:
         self._started = time.perf_counter()
+        if self.jobs > 1 and getattr(multiprocessing.current_process(), "_inheriting", False):
+            # A worker that is importing an unguarded main module again: fail before making
+            # a pool of its own, whose semaphores would outlive it (the parent then reports
+            # the broken pool, and the resource tracker has nothing to clean up).
+            raise ClaimError(_BROKEN)
         if self.jobs > 1:
             self._pool = ProcessPoolExecutor(self.jobs, multiprocessing.get_context("spawn"),
                                              initializer=_start_worker)
