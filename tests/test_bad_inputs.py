@@ -198,6 +198,12 @@ GRAPH_CASES = {
 }
 
 ARGV_CASES = {
+    "num-target-rate-zero": (["eigen", "--edges", "1:2,2:1", *EIGEN, "--target-rate", "0"],
+                             ["--target-rate must be finite and > 0, got 0.0"]),
+    "num-target-rate-negative": (["eigen", "--edges", "1:2,2:1", *EIGEN, "--target-rate",
+                                  "-0.5"], ["--target-rate must be finite and > 0, got -0.5"]),
+    "num-target-rate-inf": (["eigen", "--edges", "1:2,2:1", *EIGEN, "--target-rate", "inf"],
+                            ["--target-rate must be finite and > 0, got inf"]),
     "num-edges-label-c-long": (["eigen", "--edges", "1:99999999999999999999999", *EIGEN],
                                ["--edges item 1", "limits.MAX_VEHICLES",
                                 "99999999999999999999999"]),

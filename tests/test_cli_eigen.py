@@ -158,3 +158,18 @@ def test_real_subprocess():
         [sys.executable, "-m", "cpfkit.cli.main", "eigen", "--edges", "1:2,2:x", "-a", "2",
          "-b", "1"], capture_output=True, text=True, check=False, timeout=120)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+def test_target_rate_gives_the_range_of_b(capsys):
+    """C5 in the report: the guaranteed rate, and the b that meet a target alpha."""
+    argv = ["eigen", "--edges", "1:2,2:3,3:1", "-a", "2", "-b", "1"]
+    assert main([*argv, "--target-rate", "0.25", "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["guaranteed_rate"] == pytest.approx(0.5)
+    lo, hi = data["rate"]["b_interval"]
+    assert (lo, hi) == (pytest.approx(0.3135083269), pytest.approx(4.1864916731))
+    assert main([*argv, "--target-rate", "1.5"]) == 0  # coordinated, but not that fast
+    text = capsys.readouterr().out
+    assert "b for rate 1.5 with a = 2 (C5)" in text and "needs a > 2 alpha = 3" in text
+    assert main(argv) == 0
+    assert "b for rate" not in capsys.readouterr().out

@@ -145,3 +145,72 @@ def test_c4_fails_when_the_graph_direction_is_flipped():
 def test_c4_fails_for_a_test_that_ignores_reachability():
     outcome = coordination.check_lin_lemma(SMALL, reachable=lambda g: True, exact_subset=20)
     assert not outcome.passed
+
+
+# --------------------------------------------------------------------------- C5
+def _rate_mutant(**replaced):
+    """The rate module with some functions replaced (a mutant for C5)."""
+    import types
+
+    import cpfkit.coordination.rate as rate
+
+    names = ("shifted_coefficients", "rate_gap", "b_interval_of", "b_roots",
+             "b_interval_for_rate")
+    return types.SimpleNamespace(**{n: replaced.get(n, getattr(rate, n)) for n in names})
+
+
+def test_c5_holds_and_its_mutants_fail():
+    import cpfkit.coordination.rate as rate
+    from cpfkit.verification.coordination import check_rate_condition
+
+    assert check_rate_condition().passed
+
+    def half_shift(a, b, alpha, mu_re, mu_im):  # lambda = z - alpha/2: the wrong shift
+        return rate.shifted_coefficients(a, b, alpha / 2, mu_re, mu_im)
+
+    def linear_p(a, b, alpha, mu_re, mu_im):  # p Re(q) instead of p^2 Re(q)
+        p, q_re, q_im = rate.shifted_coefficients(a, b, alpha, mu_re, mu_im)
+        return p * q_re - q_im * q_im
+
+    def wide(l11_mu, a, alpha):  # every b > 0 claimed to meet the target
+        return (0.0, float("inf")) if a > 2 * alpha else None
+
+    def upper_only(a, alpha, mu_re, mu_im, sqrt=None):  # forgets the lower root
+        lo, hi = rate.b_roots(a, alpha, mu_re, mu_im, sqrt) if sqrt else rate.b_roots(
+            a, alpha, mu_re, mu_im)
+        return (0 * lo, hi)
+
+    for mutant, part in ((_rate_mutant(shifted_coefficients=half_shift), "part 1"),
+                         (_rate_mutant(rate_gap=linear_p), "part 2"),
+                         (_rate_mutant(b_roots=upper_only), "part 4"),
+                         (_rate_mutant(b_interval_for_rate=wide), "sampled")):
+        outcome = check_rate_condition(mutant, samples=2000)
+        assert not outcome.passed and outcome.detail.startswith(part), outcome.detail
+
+
+def test_c5_is_registered_and_holds():
+    from cpfkit.verification.registry import run_claims
+
+    (result,) = run_claims(["C5"], jobs=1)
+    assert result.passed and result.equation == "(17), (20)"
+
+
+def test_b_interval_meets_the_target_rate_and_reduces_to_17():
+    from cpfkit.coordination.analysis import eigen_report
+    from cpfkit.coordination.rate import b_interval_for_rate
+
+    graph = Digraph.from_edges([[1, 2], [2, 3], [3, 1]])  # L (21)
+    report = eigen_report(graph, 2, 1, target_rate=0.25)
+    lo, hi = report.rate.b_interval
+    assert report.guaranteed_rate == pytest.approx(0.5)
+    for b, inside in ((lo * 0.98, False), (lo * 1.02, True), (hi * 0.98, True),
+                      (hi * 1.02, False)):
+        rate = eigen_report(graph, 2, b).guaranteed_rate
+        assert (rate > 0.25) is inside, (b, rate)
+    # alpha -> 0: the interval is (0, b_max) of (17); mu are the eigenvalues of L11 of (21)
+    mu = np.array([1.5 + 0.75 ** 0.5 * 1j, 1.5 - 0.75 ** 0.5 * 1j])
+    small = b_interval_for_rate(mu, 2.0, 1e-12)
+    assert small[0] < 1e-9 and small[1] == pytest.approx(report.condition17.b_max, rel=1e-9)
+    # a target the gains cannot reach is said to be, with its reason
+    none = eigen_report(graph, 2, 1, target_rate=1.5).rate
+    assert none.b_interval is None and "a > 2 alpha = 3" in none.reason

@@ -8,6 +8,7 @@ reachable vertex exists and (17) holds, 1 when not, 2 for bad input.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import tempfile
@@ -19,7 +20,7 @@ __all__ = ["register", "run"]
 
 USAGE = ('cpfkit eigen (--edges "1:2,2:3,3:1" | --laplacian "[[1,-1,0],[0,1,-1],[-1,0,1]]" | '
          "--graph FILE) -a A -b B [--radii 2,3,4] [--exact] [--link-failures] "
-         "[--format text|json|markdown] [--plot FILE.png]")
+         "[--target-rate ALPHA] [--format text|json|markdown] [--plot FILE.png]")
 
 GRAPH_FILES = """\
 graph files (--graph FILE.json or FILE.toml), one of:
@@ -63,6 +64,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="add an exact Routh-Hurwitz certificate (rational arithmetic, n <= 64)")
     p.add_argument("--link-failures", action="store_true",
                    help="analyse the loss of each single edge and list the critical links")
+    p.add_argument("--target-rate", metavar="ALPHA", type=float,
+                   help="report the range of b that puts every eigenvalue of A_cl left of "
+                        "-ALPHA for the given a (ALPHA > 0, 1/s; claim C5)")
     options.add_format(p, EIGEN_FORMATS)
     p.add_argument("--plot", metavar="FILE.png",
                    help="write the eigenvalue / abscissa plot (.png, .pdf or .svg)")
@@ -132,8 +136,11 @@ def run(args: argparse.Namespace) -> int:
         graph = load_graph(args.graph)
     gains = CoordinationGains.parse(args.a, args.b)
     radii = parse_radii(args.radii, graph.n) if args.radii is not None else None
+    if args.target_rate is not None and not (math.isfinite(args.target_rate)
+                                             and args.target_rate > 0):
+        raise CpfkitError(f"--target-rate must be finite and > 0, got {args.target_rate!r}")
     report = eigen_report(graph, gains.a_exact, gains.b_exact, radii=radii, exact=args.exact,
-                          link_failures=args.link_failures)
+                          link_failures=args.link_failures, target_rate=args.target_rate)
     print(format_eigen_report(report, args.format))
     if plot is not None:
         from cpfkit.reports.eigen_plot import plot_eigen_report

@@ -18,6 +18,7 @@ these dense checks.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -41,6 +42,7 @@ from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.coordination.link_failure import LinkFailureReport
 from cpfkit.coordination.link_failure import link_failures as link_failure_report
 from cpfkit.coordination.radii import path_radii
+from cpfkit.coordination.rate import RateMargin, rate_margin
 from cpfkit.errors import GainsError
 from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import LinLemma, globally_reachable_vertices, lin_lemma_check
@@ -138,6 +140,9 @@ class EigenReport:
     formation : FormationCoverage or None
         Whether the paths keep C = diag(1/R_i) constant, so that Proposition 2
         covers the formation (given with a scenario; None for a bare graph).
+    rate : RateMargin or None
+        With a target rate alpha: the interval of b (for the given a) that puts
+        every eigenvalue of A_cl left of -alpha (claim C5).
     """
 
     graph: Digraph
@@ -158,11 +163,19 @@ class EigenReport:
     exact: ExactCertificate | None
     link_failures: LinkFailureReport | None
     formation: FormationCoverage | None = None
+    rate: RateMargin | None = None
 
     @property
     def n(self) -> int:
         """Number of vehicles."""
         return self.graph.n
+
+    @property
+    def guaranteed_rate(self) -> float:
+        """``-max Re(lambda)`` over A_cl: the coordination errors decay at least like
+        ``e^(-rate t)`` (up to polynomial factors of a defective eigenvalue); <= 0 when
+        A_cl is not Hurwitz."""
+        return -self.spectral_abscissa
 
     @property
     def l11_eigenvalues(self) -> np.ndarray:
@@ -218,7 +231,8 @@ class EigenReport:
 
 def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | None = None,
                  exact: bool = False, link_failures: bool = False,
-                 formation: FormationCoverage | None = None) -> EigenReport:
+                 formation: FormationCoverage | None = None,
+                 target_rate: float | None = None) -> EigenReport:
     """Analyse coordination over ``graph`` with gains ``a``, ``b`` (Proposition 2).
 
     Parameters
@@ -236,6 +250,9 @@ def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | N
     formation : FormationCoverage, optional
         What the paths of a scenario mean for Proposition 2
         (:attr:`~cpfkit.simulation.scenario.Scenario.formation`), to be reported.
+    target_rate : float, optional
+        alpha > 0: add the interval of b that puts every eigenvalue of A_cl left of
+        -alpha for the given a (:func:`~cpfkit.coordination.rate.rate_margin`, claim C5).
 
     Returns
     -------
@@ -298,4 +315,13 @@ def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | N
         exact=exact_certificate(graph, gains, R) if exact else None,
         link_failures=(link_failure_report(graph, gains.a, gains.b, spectrum)
                        if link_failures else None),
-        formation=formation)
+        formation=formation,
+        rate=None if target_rate is None else rate_margin(l11, float(gains.a),
+                                                          _target(target_rate)))
+
+
+def _target(alpha: Any) -> float:
+    value = float(alpha)
+    if not (math.isfinite(value) and value > 0):
+        raise GainsError(f"target_rate must be finite and > 0, got {alpha!r}")
+    return value

@@ -182,6 +182,12 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
         "dense_check": None,
         "formation": (None if report.formation is None else
                       {"covered": report.formation.covered, "reason": report.formation.reason}),
+        "guaranteed_rate": _num(report.guaranteed_rate),
+        "rate": None if report.rate is None else {
+            "alpha": _num(report.rate.alpha), "a": _num(report.rate.a),
+            "b_interval": (None if report.rate.b_interval is None
+                           else [_num(v) for v in report.rate.b_interval]),
+            "reason": report.rate.reason},
     }
     t = report.tightness
     if t is not None:
@@ -263,7 +269,13 @@ def summary_rows(report: EigenReport) -> list[tuple[str, str]]:
         (f"a_min (smallest a for b = {_fmt(report.gains.b)})", _fmt(c.a_min)),
         ("closed loop A_cl (20) Hurwitz", _yes(report.hurwitz)),
         ("spectral abscissa max Re(lambda)", _abscissa_text(report.spectral_abscissa)),
+        ("guaranteed rate -max Re(lambda) (C5)", _fmt(report.guaranteed_rate) + " 1/s"),
     ]
+    m = report.rate
+    if m is not None:
+        rows.append((f"b for rate {_fmt(m.alpha)} with a = {_fmt(m.a)} (C5)",
+                     f"{_fmt(m.b_interval[0])} < b < {_fmt(m.b_interval[1])}"
+                     if m.b_interval is not None else f"none: {m.reason}"))
     t = report.tightness
     if t is not None:
         rows.append(("tightness: abscissa at b_max (1 -/+ 1e-6)",

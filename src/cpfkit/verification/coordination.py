@@ -7,6 +7,7 @@ C1     (16), (18)          the matrix law (16) equals the decentralized law (18)
 C2     (13), (20)          sigma(A_cl) = {-a} + roots of l^2 + a l + b mu, no C
 C3     (17)                the production (17) iff both roots of l^2 + a l + b mu are stable
 C4     Lin's lemma         globally reachable vertex iff 0 is a simple eigenvalue
+C5     (17), (20)          (17) with a margin: every eigenvalue of A_cl left of -alpha
 =====  ==================  ====================================================
 
 Each check is a plain function whose ingredients (the law, the closed-loop
@@ -24,6 +25,7 @@ import numpy as np
 import sympy as sp
 
 import cpfkit.coordination.condition17 as eq17
+import cpfkit.coordination.rate as rate_module
 from cpfkit.coordination.analysis import matched_deviation
 from cpfkit.coordination.closed_loop import (
     closed_loop_eigenvalues,
@@ -294,3 +296,97 @@ def check_lin_lemma(context: VerifyContext,
        cost=2.3)
 def _check_c4(ctx: VerifyContext) -> Outcome:
     return check_lin_lemma(ctx)
+
+
+# --------------------------------------------------------------------------- C5
+def check_rate_condition(rate: Any = None, samples: int = 20_000, seed: int = 5) -> Outcome:
+    """C5: the margin form of (17) as :mod:`cpfkit.coordination.rate` writes it.
+
+    ``rate`` is the module under test (default :mod:`cpfkit.coordination.rate`,
+    looked up when the check runs). Exactly, in sympy:
+
+    1. ``lambda = z - alpha`` turns ``lambda^2 + a lambda + b mu`` into
+       ``z^2 + p z + q`` with the ``(p, Re q, Im q)`` of ``shifted_coefficients``;
+    2. ``rate_gap = Re(q) * condition17_gap(p, 1, root_condition_ratio(Re q, Im q))``:
+       by C3 (``a -> p``, ``b mu -> q``), for ``p > 0`` and ``Re q > 0`` the roots
+       in z are stable, i.e. those in lambda are left of ``-alpha``, iff
+       ``rate_gap > 0``; and ``rate_gap > 0`` forces ``Re q > 0``, while
+       ``Re q <= 0`` puts a root at ``Re z >= 0`` (``w^2 = p^2/4 - q`` has
+       ``Re(w)^2 >= p^2/4``). ``-a < -alpha`` follows from ``p > 0``;
+    3. at ``alpha = 0``, ``rate_gap = b Re(mu) condition17_gap(a, b, ratio)``: (17);
+    4. ``rate_gap`` vanishes at both ``b_roots`` (complex mu), the ends of the
+       interval of ``b_interval_of``, which are ``(0, b_max_of(a, ratio))`` at
+       ``alpha = 0``.
+
+    Then, sampled: ``p > 0 and rate_gap > 0`` against the largest real part of the
+    numpy roots at random ``(a, b, alpha, mu)``, and ``b_interval_for_rate``
+    against the roots at random b, away from the boundary (1e-9).
+    """
+    r = rate if rate is not None else rate_module
+    z, a, b, alpha, mu_r, mu_i = sp.symbols("z a b alpha mu_r mu_i", real=True)
+    p, q_r, q_i = r.shifted_coefficients(a, b, alpha, mu_r, mu_i)
+    shift = sp.expand((z - alpha) ** 2 + a * (z - alpha) + b * (mu_r + sp.I * mu_i)
+                      - (z ** 2 + p * z + q_r + sp.I * q_i))
+    if shift != 0:
+        return Outcome(False, f"part 1: lambda = z - alpha leaves {shift} beside z^2 + p z + q")
+    gap = r.rate_gap(a, b, alpha, mu_r, mu_i)
+    via17 = q_r * eq17.condition17_gap(p, 1, eq17.root_condition_ratio(q_r, q_i))
+    if sp.simplify(gap - via17) != 0:
+        return Outcome(False, f"part 2: rate_gap = {gap} is not Re(q) * condition17_gap(p, 1, "
+                              f"Im(q)^2/Re(q)) = {sp.simplify(via17)}")
+    at0 = b * mu_r * eq17.condition17_gap(a, b, eq17.root_condition_ratio(mu_r, mu_i))
+    if sp.simplify(gap.subs(alpha, 0) - at0) != 0:
+        return Outcome(False, f"part 3: at alpha = 0 rate_gap is {gap.subs(alpha, 0)}, not "
+                              f"b Re(mu) condition17_gap = {sp.expand(at0)}")
+    pa, pal, pmr, pmi = sp.symbols("a alpha mu_r mu_i", positive=True)
+    ends = r.b_roots(pa + 2 * pal, pal, pmr, pmi, sp.sqrt)  # a > 2 alpha
+    if any(sp.simplify(r.rate_gap(pa + 2 * pal, end, pal, pmr, pmi)) != 0 for end in ends):
+        return Outcome(False, f"part 4: rate_gap does not vanish at the roots {ends} of "
+                              "b_roots")
+    ends0 = r.b_roots(pa, 0, pmr, pmi, sp.sqrt)
+    if sp.simplify(ends0[0]) != 0 or sp.simplify(
+            ends0[1] - eq17.b_max_of(pa, eq17.root_condition_ratio(pmr, pmi))) != 0:
+        return Outcome(False, f"part 4: at alpha = 0 b_roots are {ends0}, not (0, b_max)")
+    rng = np.random.default_rng(seed)
+    A = rng.uniform(0.1, 5, samples)
+    B = rng.uniform(0.05, 10, samples)
+    ALPHA = rng.uniform(0, 2, samples)
+    MU = rng.uniform(0.05, 3, samples) + 1j * rng.choice([0.0, 1.0], samples) * rng.uniform(
+        -3, 3, samples)
+    disc = np.sqrt(A.astype(complex) ** 2 / 4 - B * MU)
+    top = np.maximum((-A / 2 + disc).real, (-A / 2 - disc).real)
+    claimed = (A - 2 * ALPHA > 0) & (r.rate_gap(A, B, ALPHA, MU.real, MU.imag) > 0)
+    clear = np.abs(top + ALPHA) > 1e-9
+    wrong = int(np.sum(claimed[clear] != (top[clear] < -ALPHA[clear])))
+    misses = 0
+    for k in range(200):
+        mus = MU[k:k + 3]
+        interval = r.b_interval_for_rate(np.concatenate([mus, mus.conj()]), A[k], ALPHA[k])
+        for bb in rng.uniform(0.01, 12, 20):
+            roots = np.concatenate([np.roots([1, A[k], bb * m]) for m in mus])
+            worst = max(roots.real.max(), -A[k])
+            if abs(worst + ALPHA[k]) < 1e-7:
+                continue
+            inside = interval is not None and interval[0] < bb < interval[1]
+            misses += inside != (worst < -ALPHA[k])
+    if wrong or misses:
+        return Outcome(False, f"sampled: the margin condition disagrees with the roots at "
+                              f"{wrong} of {int(clear.sum())} draws, b_interval_for_rate at "
+                              f"{misses} of 4000")
+    return Outcome(True, "lambda = z - alpha gives z^2 + (a - 2 alpha) z + (alpha^2 - a alpha + "
+                         "b mu); rate_gap = Re(q) condition17_gap(p, 1, Im(q)^2/Re(q)), so by "
+                         "C3 every eigenvalue is left of -alpha iff a > 2 alpha and rate_gap > 0;"
+                         " at alpha = 0 it is b Re(mu) times the (17) gap; rate_gap vanishes at "
+                         "both b_roots, (0, b_max) at alpha = 0; agrees with the "
+                         f"roots at {int(clear.sum())} random draws and 4000 (b, spectrum) "
+                         "pairs")
+
+
+@claim("C5", "(17), (20)", "exact+sampled",
+       "(17) with a margin alpha > 0: every eigenvalue of A_cl (20), -a and the roots of "
+       "lambda^2 + a lambda + b mu, has real part < -alpha iff a > 2 alpha and "
+       "(a - 2 alpha)^2 (alpha^2 - a alpha + b Re mu) > (b Im mu)^2 for every mu in "
+       "sigma(L11); at alpha = 0 this is (17); and the interval of b that meets a target "
+       "alpha", cost=1.0)
+def _check_c5(ctx: VerifyContext) -> Outcome:
+    return check_rate_condition(seed=ctx.seed)
