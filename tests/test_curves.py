@@ -469,3 +469,18 @@ def test_the_run_report_lists_the_joints_where_n_jumps():
     text = " ".join(b.text for b in curve_notes(_racetrack()))
     assert "The torque N jumps at the joints of 'track'" in text
     assert text.count("m (") == 8 and "s = 12 m (line -> transition: dc_c/ds jumps)" in text
+
+
+def test_a_line_beside_a_curve_joins_the_curve_family_once(build_cache):
+    """A line among curves becomes a curve too, the same one each time (no rebuild)."""
+    from cpfkit.symbolic.path import Line
+
+    curve = waypoint_curve([[0, 0], [10, 0], [20, 3]])
+    robots = [Robot(CurvePath(curve), x=0.0, y=-0.5, psi=0.0, v=0.5),
+              Robot(Line(point=(0.0, 4.0), heading=0.0), x=0.0, y=4.5, psi=0.0, v=0.5)]
+    scenario = Scenario(robots, [[1, 2], [2, 1]], leader_speed=0.5, duration=20.0)
+    assert scenario.family == scenario.family and len(scenario.family.templates) == 2
+    assert not scenario.formation.covered  # a line and a spline are not copies of one path
+    runs = [simulate(scenario, backend=b, cache=build_cache) for b in ("c", "casadi")]
+    assert np.max(np.abs(runs[0].states - runs[1].states)) <= 1e-9
+    assert np.abs(runs[0].diagnostics[-1, 1, :3]).max() < 1e-6  # the line is followed

@@ -142,8 +142,13 @@ def _jet_call(family: CurveFamily) -> ca.Function:
                        {"never_inline": True})
 
 
+@lru_cache(maxsize=256)
 def _arc_curve(path: Line | Circle) -> Curve:
-    """A line or circle as a curve of the curve family (when it shares a fleet with curves)."""
+    """A line or circle as a curve of the curve family (when it shares a fleet with curves).
+
+    Cached by the (frozen) path, so that a fleet's family, and the code built from it,
+    is the same object each time it is asked for.
+    """
     x0, y0, h0, kappa = path.arc()
     if isinstance(path, Circle):
         span, closed = 2 * math.pi * path.radius, True
