@@ -480,12 +480,6 @@ class CurvePath:
         """Arc length [m] of this copy from the template's ``tau0`` to ``tau``."""
         return self.scale * self.curve.arc_length(tau)
 
-    def describe(self) -> dict[str, Any]:
-        """Plain data for reports and hashes."""
-        return {"template": self.template, "translate": list(self.translate),
-                "scale": self.scale, "center": list(self.center),
-                "curve": self.curve.describe()}
-
 
 @lru_cache(maxsize=1)
 def geometry_function() -> ca.Function:

@@ -34,6 +34,15 @@ WAYPOINT_DEGREE = 5
 MIN_WAYPOINTS = {False: 2, True: 3}
 
 
+def _check_degree(name: str, degree: object) -> None:
+    """ScenarioError unless ``degree`` is an integer >= :data:`MIN_DEGREE` (a C^3 path)."""
+    if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)):
+        raise ScenarioError(f"{name}.degree must be an integer, got {degree!r}")
+    if degree < MIN_DEGREE:
+        raise ScenarioError(f"{name}.degree must be >= {MIN_DEGREE} so that the path is C^3 "
+                            f"(c_c, dc_c/ds and the torque N continuous), got {degree}")
+
+
 @dataclass(frozen=True, eq=False)
 class SplineCurve(Curve):
     """A B-spline curve ``q(tau) = sum_j c_j B_j,k(tau)`` on ``[t_k, t_{m}]`` (``m`` coefficients).
@@ -71,11 +80,7 @@ class SplineCurve(Curve):
 
     def __post_init__(self) -> None:
         name = self.name
-        if isinstance(self.degree, bool) or not isinstance(self.degree, (int, np.integer)):
-            raise ScenarioError(f"{name}.degree must be an integer, got {self.degree!r}")
-        if self.degree < MIN_DEGREE:
-            raise ScenarioError(f"{name}.degree must be >= {MIN_DEGREE} so that the path is C^3 "
-                                f"(c_c, dc_c/ds and the torque N continuous), got {self.degree}")
+        _check_degree(name, self.degree)
         coefficients = as_points(f"{name}.coefficients", self.coefficients, self.degree + 1)
         knots = np.array(self.knots, dtype=float).ravel()
         if not np.all(np.isfinite(knots)):
@@ -112,11 +117,7 @@ class SplineCurve(Curve):
         Closed: uniform knots and the first ``degree`` points appended, a periodic
         curve through none of them in general. The domain is [0, 1].
         """
-        if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)):
-            raise ScenarioError(f"{name}.degree must be an integer, got {degree!r}")
-        if degree < MIN_DEGREE:
-            raise ScenarioError(f"{name}.degree must be >= {MIN_DEGREE} so that the path is C^3 "
-                                f"(c_c, dc_c/ds and the torque N continuous), got {degree}")
+        _check_degree(name, degree)
         pts = as_points(f"{name}.points", points, degree + 1 if not closed else 3)
         distinct_points(f"{name}.points", pts, closed)
         if closed:
