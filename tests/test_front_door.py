@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import cpfkit as cpf
-from cpfkit.simulation.scenario import _parse_text
+from cpfkit.simulation.scenario import parse_scenario_text
 
 CURATED = {"Gains", "CoordinationGains", "Digraph", "Line", "Circle", "Robot", "Scenario",
            "default_scenario", "load_scenario", "simulate", "eigen_report", "run_claims",
@@ -82,15 +82,15 @@ def test_bad_construction_names_the_field(build, error, message):
 def test_scenario_files_keep_a_and_b_as_written():
     text = Path(cpf.__file__).parent / "simulation" / "scenarios" / "paper_section4.toml"
     source = text.read_text(encoding="utf-8").replace("b = 1.0", "b = 0.1")
-    scenario = _parse_text(source, "b0.1")
+    scenario = parse_scenario_text(source, "b0.1")
     assert scenario.coordination.b_exact == Fraction(1, 10)  # as `cpfkit eigen -b 0.1`
     assert scenario.gains.k2 == 0.8 and isinstance(scenario.gains.k2, float)
     bad = source.replace("radius = 3.0", "radius = -3.0")
     with pytest.raises(cpf.ScenarioError, match=r"^robots\[1\].path.radius must be > 0, got "
                                                 r"-3.0$"):
-        _parse_text(bad, "bad")
+        parse_scenario_text(bad, "bad")
     with pytest.raises(cpf.ScenarioError, match=r"gains.k1 must be finite, got inf"):
-        _parse_text(source.replace("k1 = 1.0", "k1 = inf"), "inf")
+        parse_scenario_text(source.replace("k1 = 1.0", "k1 = inf"), "inf")
 
 
 def test_eigen_report_takes_coordination_gains():

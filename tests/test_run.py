@@ -81,7 +81,7 @@ def test_summary_json_is_the_result_summary(default_run):
     assert summary == json.loads(json.dumps(result.summary()))
     assert set(summary) == {"cpfkit", "scenario", "verdict", "claims", "eigen", "simulation",
                             "simulation_error", "codegen", "files", "stage_seconds",
-                            "claim_workers"}
+                            "claim_workers", "rates"}
     assert summary["verdict"] == {"ok": True, "text": result.verdict, "failures": []}
     assert set(summary["stage_seconds"]) == {*STAGES, "total"}
     assert [c["id"] for c in summary["claims"]] == [c.id for c in result.claims]
@@ -90,6 +90,19 @@ def test_summary_json_is_the_result_summary(default_run):
     assert summary["claims"] == verify_json
     for rel in summary["files"].values():
         assert (out / rel).is_file()
+
+
+def test_the_report_shows_predicted_beside_measured_rates(default_run):
+    _result, out, _ = default_run
+    rates = json.loads((out / "summary.json").read_text())["rates"]
+    assert [r["error"] for r in rates] == [f"path following, robot {i}" for i in (1, 2, 3)] + [
+        "coordination"]
+    governed = [r for r in rates if r["governs"]]
+    assert len(governed) >= 3 and all(r["agree"] for r in governed)
+    assert rates[0]["predicted"] == pytest.approx(0.367956, abs=1e-6)  # claim L1's rate
+    report = (out / "report.md").read_text()
+    assert "### Convergence rates: predicted and measured" in report
+    assert "| path following, robot 1 | 0.368 |" in report
 
 
 def test_the_eigen_report_is_that_of_cpfkit_eigen(default_run, capsys):

@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "CodegenError",
     "CpfkitError",
+    "DesignError",
     "GainsError",
     "GraphError",
     "ScenarioError",
@@ -22,6 +23,10 @@ class CpfkitError(Exception):
 
 class GainsError(CpfkitError, ValueError):
     """A controller gain violates the conditions of Proposition 1 or 2."""
+
+
+class DesignError(CpfkitError, ValueError):
+    """A design problem is ill-posed: its bounds admit no gain, or no rate exists."""
 
 
 class GraphError(CpfkitError, ValueError):

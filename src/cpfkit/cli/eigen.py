@@ -9,10 +9,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import shutil
-import tempfile
-from pathlib import Path
 
 from cpfkit.errors import CpfkitError
 
@@ -74,51 +70,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _plot_target(text: str, force: bool) -> Path:
-    path = Path(text)
-    if path.suffix.lower() not in PLOT_FORMATS:
-        raise CpfkitError(f"--plot must end in {', '.join(PLOT_FORMATS)}, got {text!r}")
-    if not path.parent.is_dir():
-        state = "is not a directory" if path.parent.exists() else "does not exist"
-        raise CpfkitError(f"--plot directory {str(path.parent)!r} {state}")
-    if path.is_dir():
-        raise CpfkitError(f"--plot {text!r} is a directory; give a file name")
-    if path.exists() and not force:
-        raise CpfkitError(f"--plot {text!r} exists; pass --force to overwrite it")
-    return path
-
-
-def _write_figure(figure: object, path: Path, force: bool) -> None:
-    """Save into a temporary directory beside ``path``, then move the file into place.
-
-    The move is atomic (same file system); without ``force`` it is a hard link,
-    which fails rather than overwrite a file created in the meantime. Nothing
-    is left behind on failure.
-    """
-    try:
-        tmpdir = tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent)
-    except OSError as exc:
-        raise CpfkitError(f"--plot {str(path)!r} cannot be written: "
-                          f"{exc.strerror or exc}") from None
-    tmp = os.path.join(tmpdir, path.name)
-    try:
-        figure.savefig(tmp, format=path.suffix[1:].lower())  # type: ignore[attr-defined]
-        if force:
-            os.replace(tmp, path)
-        else:
-            os.link(tmp, path)
-    except FileExistsError:
-        raise CpfkitError(f"--plot {str(path)!r} exists; pass --force to "
-                          "overwrite it") from None
-    except IsADirectoryError:
-        raise CpfkitError(f"--plot {str(path)!r} is a directory; give a file name") from None
-    except OSError as exc:
-        raise CpfkitError(f"--plot {str(path)!r} cannot be written: "
-                          f"{exc.strerror or exc}") from None
-    finally:
-        shutil.rmtree(tmpdir, ignore_errors=True)
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``cpfkit eigen`` and return its exit code."""
     from cpfkit.coordination.analysis import eigen_report
@@ -126,8 +77,9 @@ def run(args: argparse.Namespace) -> int:
     from cpfkit.coordination.radii import parse_radii
     from cpfkit.graph.io import load_graph, parse_edges, parse_laplacian
     from cpfkit.reports.eigen import format_eigen_report
+    from cpfkit.reports.output import atomic_file, file_target
 
-    plot = _plot_target(args.plot, args.force) if args.plot else None
+    plot = file_target(args.plot, "--plot", PLOT_FORMATS, args.force) if args.plot else None
     if args.edges is not None:
         graph = parse_edges(args.edges)
     elif args.laplacian is not None:
@@ -145,5 +97,7 @@ def run(args: argparse.Namespace) -> int:
     if plot is not None:
         from cpfkit.reports.eigen_plot import plot_eigen_report
 
-        _write_figure(plot_eigen_report(report).figure, plot, args.force)
+        figure = plot_eigen_report(report).figure
+        with atomic_file(plot, "--plot", args.force) as tmp:
+            figure.savefig(tmp, format=plot.suffix[1:].lower())
     return 0 if report.coordinated else 1

@@ -25,7 +25,7 @@ EXIT_SIGINT = 128 + signal.SIGINT
 #: Exit code after SIGTERM: 128 + 15.
 EXIT_SIGTERM = 128 + signal.SIGTERM
 
-SUBCOMMANDS = ("verify", "eigen", "codegen", "simulate", "run", "montecarlo")
+SUBCOMMANDS = ("verify", "eigen", "codegen", "simulate", "run", "montecarlo", "design")
 
 CONVENTIONS = """\
 conventions:

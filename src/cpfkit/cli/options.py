@@ -21,7 +21,8 @@ if TYPE_CHECKING:
 
 __all__ = ["DEFAULT_DELTA", "MAX_JOBS", "MAX_SAMPLES", "MAX_SEED", "MAX_SIMULATION_BYTES",
            "MIN_SAMPLES", "REPORT_FORMATS", "SIGMA_KINDS", "SIMULATION_VALUES_PER_ROBOT",
-           "ArgumentError", "add_force", "add_format", "add_law", "add_out", "add_scenario",
+           "ArgumentError", "add_force", "add_format", "add_law", "add_out", "add_out_file",
+           "add_scenario",
            "check_jobs", "check_samples", "check_seed", "check_simulation_size", "check_workers",
            "law_of",
            "scenario_of"]
@@ -120,6 +121,12 @@ def add_out(parser: argparse.ArgumentParser, default: str | None = None) -> None
     shown = "created" if default is None else f"default: {default}"
     parser.add_argument("--out", metavar="DIR", required=default is None, default=default,
                         help=f"output directory ({shown}; a non-empty one needs --force)")
+
+
+def add_out_file(parser: argparse.ArgumentParser, metavar: str, what: str) -> None:
+    """``--out FILE``: an output file (``what`` it holds), never written over without --force."""
+    parser.add_argument("--out", metavar=metavar,
+                        help=f"write {what} (an existing file needs --force)")
 
 
 def add_force(parser: argparse.ArgumentParser, target: str = "a non-empty output directory"

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from cpfkit.errors import CpfkitError
 
-__all__ = ["OutputError", "OutputExistsError", "atomic_directory"]
+__all__ = ["OutputError", "OutputExistsError", "atomic_directory", "atomic_file", "file_target"]
 
 
 class OutputError(CpfkitError, OSError):
@@ -161,3 +161,58 @@ def _remove_empty(directories: list[Path]) -> None:
             directory.rmdir()
         except OSError:
             return
+
+
+def file_target(text: str, option: str, suffixes: tuple[str, ...], force: bool) -> Path:
+    """Check an output file of ``option`` (e.g. ``--plot``) before any work is done.
+
+    Raises
+    ------
+    OutputError
+        For a suffix not in ``suffixes``, a missing directory, a directory in the way.
+    OutputExistsError
+        For an existing file without ``force``.
+    """
+    path = Path(text)
+    if path.suffix.lower() not in suffixes:
+        raise OutputError(f"{option} must end in {', '.join(suffixes)}, got {text!r}")
+    if not path.parent.is_dir():
+        state = "is not a directory" if path.parent.exists() else "does not exist"
+        raise OutputError(f"{option} directory {str(path.parent)!r} {state}")
+    if path.is_dir():
+        raise OutputError(f"{option} {text!r} is a directory; give a file name")
+    if path.exists() and not force:
+        raise OutputExistsError(f"{option} {text!r} exists; pass --force to overwrite it")
+    return path
+
+
+@contextmanager
+def atomic_file(path: Path, option: str, force: bool) -> Iterator[str]:
+    """Yield a temporary file name beside ``path`` that becomes ``path`` when the block succeeds.
+
+    The move is atomic (same file system); without ``force`` it is a hard link,
+    which fails rather than overwrite a file created in the meantime. Nothing
+    is left behind on failure.
+    """
+    try:
+        tmpdir = tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent)
+    except OSError as exc:
+        raise OutputError(f"{option} {str(path)!r} cannot be written: "
+                          f"{exc.strerror or exc}") from None
+    tmp = os.path.join(tmpdir, path.name)
+    try:
+        yield tmp
+        if force:
+            os.replace(tmp, path)
+        else:
+            os.link(tmp, path)
+    except FileExistsError:
+        raise OutputExistsError(f"{option} {str(path)!r} exists; pass --force to "
+                                "overwrite it") from None
+    except IsADirectoryError:
+        raise OutputError(f"{option} {str(path)!r} is a directory; give a file name") from None
+    except OSError as exc:
+        raise OutputError(f"{option} {str(path)!r} cannot be written: "
+                          f"{exc.strerror or exc}") from None
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)

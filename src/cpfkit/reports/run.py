@@ -41,6 +41,7 @@ from cpfkit.reports.run_report import (
 from cpfkit.reports.run_result import PACKAGE_DIR, RunResult
 from cpfkit.reports.trajectory import write_trajectory_csv
 from cpfkit.simulation.backends import DivergenceError, Progress
+from cpfkit.simulation.rates import compare_rates
 from cpfkit.simulation.scenario import Scenario, load_scenario
 from cpfkit.simulation.simulate import SimulationResult, simulate
 from cpfkit.verification.registry import ClaimResult, ClaimRun, VerifyContext
@@ -202,7 +203,8 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
                            files=MappingProxyType(files),
                            captions=MappingProxyType({f.name: f.caption for f in figures}),
                            stage_seconds=MappingProxyType(dict(seconds)),
-                           claim_workers=workers)
+                           claim_workers=workers,
+                           rates=None if simulation is None else compare_rates(simulation))
         blocks = report_blocks(result)
         (tmp / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
         (tmp / "report.html").write_text(

@@ -56,6 +56,7 @@ from cpfkit.reports.figures import (
     plot_speeds,
     xi_unit,
 )
+from cpfkit.reports.rate_table import rate_table
 from cpfkit.reports.run_result import PACKAGE_DIR, STAGES, RunResult, build_commands
 from cpfkit.reports.trajectory import settling_text
 from cpfkit.simulation.metrics import SETTLING_TOLERANCE
@@ -362,9 +363,29 @@ def _simulation_blocks(result: RunResult) -> list[Block]:
                      tuple((str(i + 1), _g(peaks["F"][i]["value"]), _g(peaks["F"][i]["time"]),
                             _g(peaks["N"][i]["value"]), _g(peaks["N"][i]["time"]))
                            for i in range(sim.n)))]
+    blocks += _rate_blocks(result)
     for name in ("fig4_paths", "fig4_speeds", "fig5_coordination", "fig5_path_errors",
                  "lyapunov", "controls"):
         blocks.append(Image(result.files[name], _caption(result, name)))
+    return blocks
+
+
+def _rate_blocks(result: RunResult) -> list[Block]:
+    if result.rates is None:
+        return []
+    header, rows, notes = rate_table(result.rates)
+    blocks: list[Block] = [
+        Heading("Convergence rates: predicted and measured", 3),
+        Paragraph("Predicted: the local rate of each robot's path-following loop, linearised "
+                  "at the path at its speed R_i v_L (claim L1), and for the coordination "
+                  "errors the slower of A_cl's rate (claims C2, C5) and the path-following "
+                  "rates, which drive them through s_dot (4). Measured: the slope of the tail "
+                  "of each error, from 1e-3 of its peak to its floor (last half, in decades). "
+                  "cpfkit design chooses the gains for these rates."),
+        Table(tuple(header), tuple(tuple(r) for r in rows)),
+    ]
+    if notes:
+        blocks.append(Items(tuple(f"[{k}] {n}" for k, n in enumerate(notes, start=1))))
     return blocks
 
 

@@ -24,6 +24,7 @@ from cpfkit.limits import REACHABLE_LISTED_MAX
 from cpfkit.reports.eigen import eigen_report_dict, sink_sets_text
 from cpfkit.reports.trajectory import settling_text
 from cpfkit.reports.verification import claim_dicts
+from cpfkit.simulation.rates import RateComparison
 from cpfkit.simulation.scenario import Scenario
 from cpfkit.simulation.simulate import SimulationResult
 from cpfkit.verification.registry import ClaimResult
@@ -76,6 +77,9 @@ class RunResult:
     claim_workers : int
         Worker processes that checked the claims beside the other stages; 0
         when they were checked in this process, after the others.
+    rates : RateComparison or None
+        The rates the linearisations predict (claims L1, C5) beside those fitted to
+        the tails of the simulated errors; None without a simulation.
     """
 
     scenario: Scenario
@@ -89,6 +93,7 @@ class RunResult:
     captions: Mapping[str, str]
     stage_seconds: Mapping[str, float]
     claim_workers: int = 0
+    rates: RateComparison | None = None
 
     @cached_property
     def failures(self) -> tuple[str, ...]:
@@ -162,7 +167,8 @@ class RunResult:
         json``), ``simulation`` (the ``summary.json`` of ``cpfkit simulate``,
         or None), ``simulation_error``, ``codegen`` (``directory``, ``files``
         with their sizes, ``precision``, ``generator``, ``input_sha256``,
-        ``build``), ``files``, ``stage_seconds`` and ``claim_workers``.
+        ``build``), ``files``, ``stage_seconds``, ``claim_workers`` and ``rates`` (the
+        predicted and fitted rate of each error, or None).
         """
         return {
             "cpfkit": __version__,
@@ -181,6 +187,7 @@ class RunResult:
             "files": dict(self.files),
             "stage_seconds": dict(self.stage_seconds),
             "claim_workers": self.claim_workers,
+            "rates": None if self.rates is None else [r.as_dict() for r in self.rates.rows],
         }
 
     def __repr__(self) -> str:

@@ -124,8 +124,17 @@ from cpfkit.symbolic.path_family import (
 from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
 from cpfkit.symbolic.spline import SplineCurve, waypoint_curve
 
-__all__ = ["MAX_STEPS", "ROBOT_STATE_KEYS", "Robot", "Scenario", "default_scenario",
-           "load_scenario", "parse_scenario"]
+__all__ = [
+    "MAX_STEPS",
+    "ROBOT_STATE_KEYS",
+    "Robot",
+    "Scenario",
+    "default_scenario",
+    "load_scenario",
+    "parse_scenario",
+    "parse_scenario_text",
+    "scenario_source",
+]
 
 #: Relative tolerance of "duration is a whole number of steps": duration / dt is rounded in
 #: floating point (0.3 / 0.1 = 2.9999999999999996), far less than this.
@@ -707,6 +716,26 @@ paths, robots, simulation, montecarlo)
                     duration=duration, name=name, law=law, campaign=campaign)
 
 
+def scenario_source(path: str | Path | None = None) -> tuple[str, str]:
+    """The TOML text of a scenario file (the built-in default when ``path`` is None) and its
+    name in messages.
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read.
+    """
+    if path is None:
+        text = resources.files("cpfkit.simulation").joinpath("scenarios").joinpath(
+            DEFAULT_SCENARIO).read_text("utf-8")
+        return text, f"built-in {DEFAULT_SCENARIO}"
+    p = Path(path)
+    try:
+        return read_input_text(p, "scenario", ScenarioError), str(p)
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario {str(p)!r}: {exc.strerror}") from None
+
+
 def load_scenario(path: str | Path | None = None) -> Scenario:
     """Load a scenario TOML file, or the built-in default when ``path`` is None.
 
@@ -715,17 +744,11 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     ScenarioError
         If the file cannot be read or parsed, or violates the schema.
     """
-    if path is None:
-        return default_scenario()
-    p = Path(path)
-    try:
-        text = read_input_text(p, "scenario", ScenarioError)
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario {str(p)!r}: {exc.strerror}") from None
-    return _parse_text(text, str(p))
+    return parse_scenario_text(*scenario_source(path))
 
 
-def _parse_text(text: str, name: str) -> Scenario:
+def parse_scenario_text(text: str, name: str = "scenario") -> Scenario:
+    """Parse and validate the TOML ``text`` of a scenario (``name`` is used in messages)."""
     try:
         data = tomllib.loads(text, parse_float=Decimal)
     except tomllib.TOMLDecodeError as exc:
@@ -754,8 +777,6 @@ def default_scenario() -> Scenario:
     >>> s.n, s.graph.edge_list(), s.coordination.a, s.leader_speed, s.steps
     (3, [(1, 2), (2, 3), (3, 1)], 2.0, 0.1, 20000)
     """
-    text = resources.files("cpfkit.simulation").joinpath("scenarios").joinpath(
-        DEFAULT_SCENARIO).read_text("utf-8")
-    return _parse_text(text, f"built-in {DEFAULT_SCENARIO}")
+    return load_scenario(None)
 
 

@@ -30,7 +30,8 @@ from cpfkit.symbolic.control_law import PathFollowingLaw, is_cacheable
 from cpfkit.symbolic.functions import GAIN_NAMES, law_function
 from cpfkit.symbolic.kinematics import ErrorState, error_kinematics
 
-__all__ = ["LINEAR_PARAMETERS", "LINEAR_STATE", "linearisation_function", "local_rate",
+__all__ = ["LINEAR_PARAMETERS", "LINEAR_STATE", "linearisation_function", "local_eigenvalues",
+           "local_rate",
            "rate_floor"]
 
 #: The state of the linearised loop, in this order.
@@ -77,6 +78,13 @@ def _build(law: PathFollowingLaw) -> ca.Function:
     return ca.Function("cpf_linearisation", params, [jac], list(LINEAR_PARAMETERS), ["J"])
 
 
+def local_eigenvalues(v: float, c_c: float, gains: Mapping[str, float],
+                      law: PathFollowingLaw | None = None) -> np.ndarray:
+    """The eigenvalues of the linearised loop at speed ``v`` and curvature ``c_c``."""
+    J = linearisation_function(law)(v=v, c_c=c_c, **{g: gains[g] for g in GAIN_NAMES})["J"]
+    return np.linalg.eigvals(np.asarray(J, dtype=float))
+
+
 def local_rate(v: float, c_c: float, gains: Mapping[str, float],
                law: PathFollowingLaw | None = None) -> float:
     """``-max Re(lambda)`` of the linearised loop: its local exponential rate [1/s].
@@ -86,8 +94,7 @@ def local_rate(v: float, c_c: float, gains: Mapping[str, float],
     >>> round(local_rate(0.2, 0.5, {"k1": 1, "k2": 0.8, "k3": 1, "k4": 2, "eps0": 0.5}), 6)
     0.367956
     """
-    J = linearisation_function(law)(v=v, c_c=c_c, **{g: gains[g] for g in GAIN_NAMES})["J"]
-    return float(-np.max(np.linalg.eigvals(np.asarray(J, dtype=float)).real))
+    return float(-np.max(local_eigenvalues(v, c_c, gains, law).real))
 
 
 def rate_floor(v: float, gains: Mapping[str, float]) -> float:

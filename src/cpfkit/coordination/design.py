@@ -1,0 +1,377 @@
+"""Coordination gains (a, b) chosen for a rate: the design half of Proposition 2.
+
+The rate of the coordination loop is ``-max Re(lambda)`` over the eigenvalues of
+A_cl (20): ``-a`` and the roots of ``lambda^2 + a lambda + b mu``, mu in sigma(L11)
+(claim C2). :func:`design_coordination` maximises it over the box
+``0 < a <= a_max``, ``0 < b <= b_max``, or meets a target with the least gain.
+
+Actuator limit: with ``u_i = -a eta_i - b R_i (L xi)_i`` (18), a unit error
+``xi_i - xi_j = 1`` on each of robot i's links asks the force ``b R_i d_i`` (d_i its
+weighted out-degree), so ``--force-max F`` caps b at ``F / max_i(R_i d_i)``.
+
+Two ways to the optimum:
+
+* **Real spectrum** (every mu real): closed form. Each mu gives the slow root
+  ``(-a + sqrt(a^2 - 4 b mu)) / 2`` until ``b mu = a^2/4``, and ``-a/2`` beyond, so the
+  best rate with ``a <= a_max`` and ``b <= b_cap`` is ``a_max / 2`` at
+  ``b = a_max^2 / (4 mu_min)`` when that b is allowed, else ``sqrt(b_cap mu_min)`` at
+  ``a = 2 sqrt(b_cap mu_min)``. A target alpha is met with the least gains by
+  ``a = 2 alpha``, ``b = alpha^2 / mu_min`` (both are needed: ``a >= 2 alpha`` and
+  ``q = alpha^2 - a alpha + b mu_min >= 0``). Each is critical damping: the slowest
+  eigenvalue is a double root, defective, so the errors decay like
+  ``(1 + rate t) e^(-rate t)``.
+* **Complex spectrum**: CasADi's ``nlpsol`` (IPOPT) on the exact conditions of claim
+  C5 (:mod:`cpfkit.coordination.rate`), smooth polynomials in ``(a, b, alpha)``:
+  maximise alpha subject to ``p = a - 2 alpha >= 0``, ``Re q >= 0`` and
+  ``p^2 Re q - Im(q)^2 >= 0`` for every mu. It starts from the best point of a
+  coarse grid, and the result is re-evaluated from the eigenvalues.
+
+"The least gain" is the point nearest 0 in gains scaled by their bounds,
+``(a / a_max)^2 + (b / b_cap)^2``; in a real spectrum it is the point above,
+whatever the scaling.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from cpfkit.coordination.closed_loop import closed_loop_eigenvalues, spectral_abscissa
+from cpfkit.coordination.rate import b_interval_for_rate, rate_gap, shifted_coefficients
+from cpfkit.errors import DesignError
+from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.reachability import globally_reachable_vertices, strong_components
+from cpfkit.graph.spectrum import laplacian_spectrum
+
+__all__ = ["DEFAULT_A_MAX", "DEFAULT_B_MAX", "IPOPT_OPTIONS", "CoordinationBounds",
+           "CoordinationDesign", "coordination_rate", "design_coordination", "rate_grid"]
+
+#: Default bound of a [1/s] when none is given: the rate cannot exceed a/2.
+DEFAULT_A_MAX = 10.0
+#: Default bound of b [1/s^2 per unit of xi].
+DEFAULT_B_MAX = 10.0
+#: IPOPT, silent (the result is read from the solver's stats, never from its log).
+IPOPT_OPTIONS = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes",
+                 "ipopt.tol": 1e-12, "ipopt.acceptable_tol": 1e-10, "ipopt.max_iter": 500,
+                 "ipopt.constr_viol_tol": 1e-13, "ipopt.bound_relax_factor": 0.0,
+                 "ipopt.honor_original_bounds": "yes"}
+#: Points per side of the grid that seeds IPOPT.
+SEED_GRID = 64
+#: |Im mu| below this fraction of |mu| counts as a real eigenvalue of L11.
+REAL_RTOL = 1e-12
+#: b of critical damping is raised by this factor: the double root then splits into a
+#: complex pair with real part exactly -a/2, never into two real roots a rounding apart.
+CRITICAL = 1 + 1e-12
+#: Points of the grid in a of the least-gain search.
+LEAST_GRID = 2000
+#: The least b is taken this far inside C5's open interval (as a fraction of its width).
+INSIDE = 1e-6
+#: Relative margin kept above a target rate, so that rounding never leaves it just below.
+TARGET_MARGIN = 1e-5
+
+
+def coordination_rate(l11_mu: np.ndarray, a: float, b: float) -> float:
+    """``-max Re(lambda)`` over A_cl's eigenvalues: the rate of the coordination loop [1/s].
+
+    Examples
+    --------
+    >>> mu = np.array([1.5 + 0.8660254037844386j, 1.5 - 0.8660254037844386j])
+    >>> round(coordination_rate(mu, 2.0, 1.0), 12)  # L (21), a = 2, b = 1
+    0.5
+    """
+    return -spectral_abscissa(closed_loop_eigenvalues(l11_mu, a, b))
+
+
+def rate_grid(l11_mu: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The rate at every ``(a[i], b[j])`` of a grid: ``min(a, (a - Re sqrt(a^2 - 4 b mu)) / 2)``.
+
+    Vectorised over the grid (a column and a row broadcast to a matrix), for the
+    seed of the optimiser and for plots.
+    """
+    a = np.asarray(a, dtype=float)[:, None]
+    b = np.asarray(b, dtype=float)[None, :]
+    rate = np.broadcast_to(a, (a.shape[0], b.shape[1])).copy()
+    for mu in _distinct(l11_mu):
+        slow = (a - np.sqrt(a * a - 4 * b * mu + 0j).real) / 2
+        np.minimum(rate, slow, out=rate)
+    return rate
+
+
+def _distinct(l11_mu: np.ndarray) -> np.ndarray:
+    """One of each conjugate pair (Im >= 0), repeated values once."""
+    mu = np.asarray(l11_mu, dtype=np.complex128)
+    mu = mu.real + 1j * np.abs(mu.imag)
+    return np.unique(np.round(mu, 14))
+
+
+@dataclass(frozen=True)
+class CoordinationBounds:
+    """The box and actuator limit of a coordination design.
+
+    Attributes
+    ----------
+    a_max, b_max : float
+        Upper bounds of a and b (both > 0; the lower bound is 0, open).
+    force_max : float or None
+        Most force [N] a unit error ``xi_i - xi_j = 1`` on each link may ask: ``b R_i d_i``.
+    """
+
+    a_max: float = DEFAULT_A_MAX
+    b_max: float = DEFAULT_B_MAX
+    force_max: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("a_max", "b_max", "force_max"):
+            value = getattr(self, name)
+            if value is None and name == "force_max":
+                continue
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise DesignError(f"--{name.replace('_', '-')} must be finite and > 0 (it bounds "
+                                  f"a gain or actuator that must be > 0), got {value!r}")
+
+    def b_cap(self, radii: Sequence[float], out_degree: np.ndarray) -> tuple[float, str]:
+        """The largest allowed b and what sets it (``"b_max"`` or ``"force_max"``)."""
+        if self.force_max is None:
+            return self.b_max, "b_max"
+        demand = max(float(r) * float(d) for r, d in zip(radii, out_degree, strict=True))
+        if demand <= 0 or self.force_max / demand >= self.b_max:
+            return self.b_max, "b_max"
+        return self.force_max / demand, "force_max"
+
+
+@dataclass(frozen=True)
+class CoordinationDesign:
+    """Chosen (a, b) and the rate of A_cl they give.
+
+    Attributes
+    ----------
+    a, b : float
+    rate : float
+        ``-max Re(lambda)`` over A_cl with these gains, from its eigenvalues.
+    best_rate : float
+        The largest rate within the bounds (equal to ``rate`` when maximising).
+    target : float or None
+        The target rate, when one was asked.
+    method : str
+        ``"closed form"`` (real spectrum), ``"nlpsol (IPOPT)"`` (the fastest, complex
+        spectrum) or the least-gain search on C5's interval (a target, complex spectrum).
+    b_cap : float
+        The bound b had: ``b_max``, or lower when ``force_max`` binds.
+    b_limit : str
+        What set ``b_cap``.
+    defective : bool
+        Whether the slowest eigenvalue is a double root (critical damping): the
+        errors then decay like ``(1 + rate t) e^(-rate t)``.
+    eigenvalues : numpy.ndarray
+        Those of A_cl.
+    force : float
+        ``b max_i R_i d_i``: the force a unit error on every link asks.
+    """
+
+    a: float
+    b: float
+    rate: float
+    best_rate: float
+    target: float | None
+    method: str
+    b_cap: float
+    b_limit: str
+    defective: bool
+    eigenvalues: np.ndarray
+    force: float
+
+    @property
+    def met(self) -> bool:
+        """Whether the target (or, without one, a positive rate) is reached."""
+        if self.target is None:
+            return self.rate > 0
+        return self.rate >= self.target * (1 - 1e-12)
+
+
+def _check_graph(graph: Digraph) -> None:
+    comps = strong_components(graph)
+    if not globally_reachable_vertices(graph, comps):
+        sinks = [comps.members(int(k)) for k in np.flatnonzero(comps.sink)]
+        raise DesignError(
+            f"graph: no globally reachable vertex (it has {len(sinks)} groups that receive "
+            f"from no one outside: {', '.join(str(list(s)) for s in sinks)}), so 0 is a "
+            "repeated eigenvalue of L and A_cl has the eigenvalue 0 for every a and b: the "
+            "disagreement between those groups never decays and no rate exists")
+
+
+def _closed_form(mu_min: float, a_max: float, b_cap: float, target: float | None
+                 ) -> tuple[float, float, float]:
+    """(a, b, best rate) for a real spectrum (see the module notes)."""
+    if a_max * a_max / (4 * mu_min) * CRITICAL <= b_cap:
+        best, a_best, b_best = a_max / 2, a_max, a_max * a_max / (4 * mu_min) * CRITICAL
+    else:
+        best = math.sqrt(b_cap * mu_min)
+        a_best, b_best = 2 * best, b_cap
+    if target is None or target > best:
+        return a_best, b_best, best
+    return 2 * target, target * target / mu_min * CRITICAL, best
+
+
+def _nlp(mus: np.ndarray, a_max: float, b_cap: float, target: float | None) -> Any:
+    """The NLP in ``(a, b, alpha)``; with a target alpha is fixed and the gain minimised."""
+    x = ca.SX.sym("x", 3)
+    a, b, alpha = x[0], x[1], x[2]
+    g = [a - 2 * alpha]
+    for mu in mus:
+        _p, q_re, _q_im = shifted_coefficients(a, b, alpha, float(mu.real), float(mu.imag))
+        g.append(q_re)
+        if mu.imag != 0:
+            g.append(rate_gap(a, b, alpha, float(mu.real), float(mu.imag)))
+    f = -alpha if target is None else (a / a_max) ** 2 + (b / b_cap) ** 2
+    return ca.nlpsol("cpf_coordination_design", "ipopt",
+                     {"x": x, "f": f, "g": ca.vertcat(*g)}, IPOPT_OPTIONS)
+
+
+def _solve(mus: np.ndarray, l11: np.ndarray, a_max: float, b_cap: float,
+           target: float | None, seed: tuple[float, float]) -> tuple[float, float] | None:
+    solver = _nlp(mus, a_max, b_cap, target)
+    n_g = solver.size_out("g")[0]
+    lo_alpha = 0.0 if target is None else target
+    hi_alpha = a_max if target is None else target
+    start = [seed[0], seed[1], max(lo_alpha, coordination_rate(l11, *seed))]
+    if target is not None:
+        start[2] = target
+    res = solver(x0=start, lbx=[0.0, 0.0, lo_alpha], ubx=[a_max, b_cap, hi_alpha],
+                 lbg=[0.0] * n_g, ubg=[math.inf] * n_g)
+    if not solver.stats()["success"]:
+        return None
+    a, b = (float(v) for v in np.asarray(res["x"]).ravel()[:2])
+    a, b = min(a, a_max), min(b, b_cap)  # IPOPT may end a rounding beyond a bound
+    return (a, b) if a > 0 and b > 0 else None
+
+
+def design_coordination(graph: Digraph, radii: Sequence[float] | None = None,
+                        bounds: CoordinationBounds | None = None,
+                        target: float | None = None) -> CoordinationDesign:
+    """Choose (a, b) for the fastest coordination, or for ``target`` with the least gain.
+
+    Parameters
+    ----------
+    graph : Digraph
+        Must have a globally reachable vertex (else :class:`DesignError`: no rate exists).
+    radii : sequence of float, optional
+        ``R_i`` (default 1), for the force limit.
+    bounds : CoordinationBounds, optional
+    target : float, optional
+        alpha > 0 [1/s].
+
+    Returns
+    -------
+    CoordinationDesign
+        ``met`` is False when no gain within the bounds reaches the target;
+        ``best_rate`` is then the best there is.
+
+    Examples
+    --------
+    >>> ring = Digraph.from_edges([[1, 2], [2, 3], [3, 1]])  # L (21)
+    >>> d = design_coordination(ring, bounds=CoordinationBounds(4, 10))
+    >>> round(d.a, 6), round(d.b, 6), round(d.rate, 6), d.method
+    (4.0, 4.0, 1.0, 'nlpsol (IPOPT)')
+    >>> chain = Digraph.from_edges([[2, 1], [3, 2]])  # real spectrum: critical damping
+    >>> d = design_coordination(chain, target=0.5)
+    >>> d.a, round(d.b, 9), round(d.rate, 6), d.defective
+    (1.0, 0.25, 0.5, True)
+    """
+    bounds = CoordinationBounds() if bounds is None else bounds
+    if target is not None and not (math.isfinite(target) and target > 0):
+        raise DesignError(f"--target-rate must be finite and > 0 [1/s], got {target!r}")
+    _check_graph(graph)
+    R = [1.0] * graph.n if radii is None else [float(r) for r in radii]
+    out_degree = graph.out_degree()
+    b_cap, b_limit = bounds.b_cap(R, out_degree)
+    l11 = laplacian_spectrum(graph).l11_eigenvalues
+    mus = _distinct(l11)
+    aim = None if target is None else target * (1 + TARGET_MARGIN)
+    if np.all(np.abs(mus.imag) <= REAL_RTOL * np.abs(mus)):
+        a, b, best = _closed_form(float(np.min(mus.real)), bounds.a_max, b_cap, target)
+        method = "closed form"
+    else:
+        a, b, best, method = _numerical(l11, mus, bounds.a_max, b_cap, aim)
+    rate = coordination_rate(l11, a, b)
+    eigenvalues = closed_loop_eigenvalues(l11, a, b)
+    return CoordinationDesign(
+        a=a, b=b, rate=rate, best_rate=max(best, rate) if target is None else best,
+        target=target, method=method, b_cap=b_cap, b_limit=b_limit,
+        defective=_defective(mus, a, b, rate), eigenvalues=eigenvalues,
+        force=b * max(r * float(d) for r, d in zip(R, out_degree, strict=True)))
+
+
+def _numerical(l11: np.ndarray, mus: np.ndarray, a_max: float, b_cap: float,
+               target: float | None) -> tuple[float, float, float, str]:
+    a_grid = np.linspace(0, a_max, SEED_GRID + 1)[1:]
+    b_grid = np.linspace(0, b_cap, SEED_GRID + 1)[1:]
+    rates = rate_grid(l11, a_grid, b_grid)
+    i, j = np.unravel_index(np.argmax(rates), rates.shape)
+    a, b = float(a_grid[i]), float(b_grid[j])
+    found = _solve(mus, l11, a_max, b_cap, None, (a, b))
+    if found is not None and coordination_rate(l11, *found) >= coordination_rate(l11, a, b):
+        a, b = found
+    best = coordination_rate(l11, a, b)
+    if target is None or best < target:
+        return a, b, best, "nlpsol (IPOPT)"
+    a, b = _least_gain(l11, a_max, b_cap, target)
+    return a, b, best, "least gain over a, on claim C5's interval of b"
+
+
+def _least_b(l11: np.ndarray, a: float, b_cap: float, target: float) -> float | None:
+    """The least b that meets ``target`` with this a (C5's exact interval), or None."""
+    interval = b_interval_for_rate(l11, a, target)
+    if interval is None or interval[0] >= b_cap:
+        return None
+    lo, hi = interval[0], min(interval[1], b_cap)
+    return lo + INSIDE * (hi - lo) if math.isfinite(hi) else lo * (1 + INSIDE)
+
+
+def _least_gain(l11: np.ndarray, a_max: float, b_cap: float, target: float
+                ) -> tuple[float, float]:
+    """Least ``(a/a_max)^2 + (b/b_cap)^2`` with every eigenvalue left of ``-target``.
+
+    For each a the least b is the lower end of claim C5's exact interval, so this is a
+    search in a alone: a grid, then either the edge where the interval opens
+    (bisection) or Brent's method about the best point.
+    """
+    def cost(a: float) -> float:
+        b = _least_b(l11, a, b_cap, target)
+        return math.inf if b is None else (a / a_max) ** 2 + (b / b_cap) ** 2
+
+    grid = np.linspace(2 * target, a_max, LEAST_GRID + 1)[1:]
+    costs = np.array([cost(float(a)) for a in grid])
+    k = int(np.argmin(costs))
+    if k > 0 and math.isinf(costs[k - 1]):  # the optimum is where the interval opens
+        lo, hi = float(grid[k - 1]), float(grid[k])
+        for _ in range(100):
+            mid = (lo + hi) / 2
+            lo, hi = (lo, mid) if math.isfinite(cost(mid)) else (mid, hi)
+        a = hi
+    else:
+        left = float(grid[max(k - 1, 0)])
+        right = float(grid[min(k + 1, grid.size - 1)])
+        found = minimize_scalar(cost, bounds=(left, right), method="bounded",
+                                options={"xatol": 1e-12})
+        a = float(found.x) if math.isfinite(cost(float(found.x))) else float(grid[k])
+        if cost(a) > costs[k]:
+            a = float(grid[k])
+    b = _least_b(l11, a, b_cap, target)
+    assert b is not None
+    return a, b
+
+
+def _defective(mus: np.ndarray, a: float, b: float, rate: float) -> bool:
+    """Whether a slowest root of ``lambda^2 + a lambda + b mu`` is double."""
+    for mu in mus:
+        disc = a * a - 4 * b * mu
+        slow = (-a + np.sqrt(disc + 0j).real) / 2
+        if abs(slow + rate) <= 1e-9 * max(1.0, rate) and abs(disc) <= 1e-9 * a * a:
+            return True
+    return False
