@@ -19,6 +19,7 @@ def test_the_fastest_design_is_written_and_reads_back(tmp_path, capsys):
     assert "coordination loop, A_cl (20)" in text and "claim L1" in text
     assert "measured: one simulation of the designed scenario" in text
     assert "verdict: designed" in text
+    assert "yes (within 10 %)" in text  # some prediction was checked, and held
     designed = load_scenario(out)
     # the written gains are the reported ones, and they are faster than the scenario's
     assert local_rate(0.2, 0.5, designed.gains.as_dict()) > 0.7
@@ -159,3 +160,23 @@ def test_the_cli_defaults_are_the_librarys():
                                                       coordination.DEFAULT_B_MAX)
     assert (cli.DEFAULT_K_MIN, cli.DEFAULT_K_MAX) == (path_design.DEFAULT_K_MIN,
                                                       path_design.DEFAULT_K_MAX)
+
+
+def test_a_run_that_reaches_v_0_is_warned_of(capsys):
+    from pathlib import Path
+
+    scenario = Path(__file__).parents[1] / "examples" / "figure_eight.toml"
+    assert main(["design", "--scenario", str(scenario), "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert any("reaches v = 0" in w for w in data["warnings"])
+    assert any("curve" in r["note"] for r in data["measured"]["rows"])
+
+
+def test_one_robot_designs_its_path_following_alone(tmp_path, capsys):
+    one = UNREACHABLE.split("[[robots]]")
+    text = one[0].replace("edges = [[1, 2], [2, 1]]", "edges = []") + "[[robots]]" + one[1] + \
+        "[simulation]\ndt = 0.01\nduration = 10.0\n"
+    path = tmp_path / "one.toml"
+    path.write_text(text)
+    assert main(["design", "--scenario", str(path), "--no-measure"]) == 0
+    assert "no link: the rate is a" in capsys.readouterr().out

@@ -4,6 +4,7 @@ optimum against a random search, least gains, actuator limits and the scenario w
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -282,3 +283,42 @@ def test_a_comment_of_an_earlier_design_is_replaced_not_stacked():
     assert "# gains chosen by cpfkit design (y)" in second
     assert [line for line in second.splitlines() if line.startswith("#")][:-1] == \
         [line for line in text.splitlines() if line.startswith("#")]
+
+
+def test_the_seed_grid_finds_optima_far_below_the_bounds():
+    # b_max << a_max^2: the optimum b is a^2-scaled, decades below a linear grid's first point
+    mus = [MU_21]
+    design = design_coordination(RING, bounds=CoordinationBounds(1000, 1e-3))
+    # the problem scales: (a, b, alpha) -> (k a, k^2 b, k alpha), so the best rate with b <= bmax
+    # is sqrt(bmax) times the best with b <= 1 and a free
+    unit = grid_optimum(mus, 4, 1, step=2e-3)[0]
+    assert design.rate == pytest.approx(unit * math.sqrt(1e-3), rel=2e-3)
+    tiny = design_coordination(RING, bounds=CoordinationBounds(1e-6, 10))
+    assert tiny.rate > 0 and tiny.a <= 1e-6
+
+
+def test_one_robot_has_no_link_and_the_rate_is_a():
+    one = Digraph.from_edges([], n=1)
+    design = design_coordination(one, bounds=CoordinationBounds(3, 10))
+    assert (design.a, design.rate, design.method) == (3, 3, "no link: the rate is a")
+    assert design_coordination(one, target=0.5).rate == pytest.approx(0.5, rel=1e-4)
+
+
+def test_a_wide_box_is_no_worse_than_a_narrow_one():
+    narrow = design_path_following(POINTS, PathFollowingBounds(), GAINS)
+    wide = design_path_following(POINTS, PathFollowingBounds(k_max=1e4), GAINS)
+    assert wide.rate >= narrow.rate * (1 - 1e-6)
+
+
+@pytest.mark.parametrize("target, fragment", [(1e-300, "must be in [1e-06, 1e+06] 1/s"),
+                                              (1e7, "must be in [1e-06, 1e+06] 1/s")])
+def test_a_target_outside_the_gain_range_is_refused(target, fragment):
+    with pytest.raises(DesignError, match=re.escape(fragment)):
+        design_coordination(RING, target=target)
+
+
+def test_quoted_gain_keys_are_rewritten():
+    text, name = scenario_source()
+    quoted = text.replace("k1 = 1.0", '"k1" = 1.0')
+    new, scenario = with_gains(quoted, {"k1": 0.25}, name)
+    assert scenario.gains.k1 == 0.25 and '"k1"' not in new

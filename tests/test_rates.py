@@ -64,8 +64,23 @@ def test_an_offset_equilibrium_is_measured_from():
     # RK4's equilibrium sits 1e-11 off the path: the error is measured from it
     parts = np.column_stack([np.exp(-0.4 * T) * np.cos(T) + 1e-11, np.exp(-0.4 * T)])
     raw = np.sqrt(np.sum(parts ** 2, axis=1))
-    assert fit_rate(T, settled_norm(parts)).window[1] > fit_rate(T, raw).window[1] + 5
-    assert fit_rate(T, settled_norm(parts)).rate == pytest.approx(0.4, rel=0.01)
+    settled = settled_norm(parts)
+    assert settled.floor == pytest.approx(1e-11, rel=1e-6)
+    assert fit_rate(T, *settled).window[1] > fit_rate(T, raw).window[1] + 5
+    assert fit_rate(T, *settled).rate == pytest.approx(0.4, rel=0.01)
+
+
+def test_rounding_steps_after_the_settled_state_is_taken_off_end_the_tail():
+    # the settled state moves by rounding steps (xi near 50 has a ulp of 7e-15): after it
+    # is taken off, a plateau stays that the raw floor bounds
+    e = np.exp(-1.8 * T) + np.where(T < 60, 4e-13, 0.0) + 3e-13
+    parts = np.column_stack([e])
+    settled = settled_norm(parts)
+    fitted = fit_rate(T, *settled)
+    assert fitted.rate == pytest.approx(1.8, rel=0.02)  # the plateau is <= 1/10 at the end
+    assert fitted.window[1] < 20
+    blind = fit_rate(T, settled.values)  # without the raw floor the tail runs into the plateau
+    assert blind.rate is None or blind.rate < 1.0
 
 
 @pytest.mark.parametrize("error, fragment", [
@@ -170,3 +185,30 @@ def test_no_nan_in_the_predictions_of_a_line_fleet():
     p = predicted_rates(Scenario(robots, [[1, 2], [2, 1]], leader_speed=0.5))
     values = [r.rate for r in p.path_following] + [p.coordination_loop.rate]
     assert all(math.isfinite(v) and v > 0 for v in values)
+
+
+def test_the_rate_figure_draws_each_error_its_fit_and_the_prediction(build_cache):
+    from cpfkit.reports.rate_figure import OFFSET, plot_rates
+
+    sim = simulate(default_scenario(), backend="c", cache=build_cache)
+    comparison = compare_rates(sim)
+    figure = plot_rates(sim, comparison)
+    top, bottom = figure.axes
+    assert top.get_yscale() == bottom.get_yscale() == "log"
+    labels = [t.get_text() for t in top.get_legend().get_texts()]
+    assert labels[0] == "robot 1: predicted 0.368, fitted 0.368"
+    # per robot: the error, the fitted line and the predicted slope; then two legend keys
+    assert len(top.get_lines()) == 3 * 3 + 2
+    fit = top.get_lines()[1]
+    row = comparison.rows[0]
+    x, y = fit.get_data()
+    assert x[0] == pytest.approx(row.fitted.window[0])
+    assert y[0] == pytest.approx(OFFSET * row.fitted.start_level)
+    assert y[-1] / y[0] == pytest.approx(math.exp(-row.fitted.rate * (x[-1] - x[0])))
+
+
+def test_a_tail_after_a_long_zero_start_is_fitted():
+    t = np.linspace(0, 200, 20001)
+    e = np.where(t < 30, 0.0, np.exp(-0.3 * (t - 30)) * (1 - np.exp(-5 * (t - 30))))
+    fitted = fit_rate(t, e)
+    assert fitted.rate == pytest.approx(0.3, rel=1e-6) and fitted.window[0] > 30

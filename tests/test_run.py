@@ -39,7 +39,7 @@ from tests._html import check_self_contained_html
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 FIGURES = ("fig4_paths", "fig4_speeds", "fig5_coordination", "fig5_path_errors", "lyapunov",
-           "controls", "eigenvalues")
+           "controls", "rates", "eigenvalues")
 
 
 @pytest.fixture(scope="module")

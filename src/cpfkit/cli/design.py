@@ -9,7 +9,6 @@ within the bounds does (with the best rates reachable), 2 for bad input.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from cpfkit.errors import DesignError
@@ -128,12 +127,9 @@ def run(args: argparse.Namespace) -> int:
     from cpfkit.reports.design_text import format_design
     from cpfkit.reports.output import atomic_file, file_target
     from cpfkit.simulation.scenario import parse_scenario_text, scenario_source
-    from cpfkit.symbolic.path_design import PathFollowingBounds
+    from cpfkit.symbolic.path_design import PathFollowingBounds, check_target
 
-    if args.target_rate is not None and not (math.isfinite(args.target_rate)
-                                             and args.target_rate > 0):
-        raise DesignError(f"--target-rate must be finite and > 0 [1/s], got "
-                          f"{args.target_rate!r}")
+    check_target(args.target_rate)
     out = file_target(args.out, "--out", (".toml",), args.force) if args.out else None
     text, name = scenario_source(args.scenario)
     scenario = parse_scenario_text(text, name)

@@ -48,6 +48,8 @@ from cpfkit.errors import DesignError
 from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import globally_reachable_vertices, strong_components
 from cpfkit.graph.spectrum import laplacian_spectrum
+from cpfkit.limits import GAIN_RANGE
+from cpfkit.symbolic.path_design import check_target
 
 __all__ = ["DEFAULT_A_MAX", "DEFAULT_B_MAX", "IPOPT_OPTIONS", "CoordinationBounds",
            "CoordinationDesign", "coordination_rate", "design_coordination", "rate_grid"]
@@ -131,9 +133,14 @@ class CoordinationBounds:
             value = getattr(self, name)
             if value is None and name == "force_max":
                 continue
+            option = f"--{name.replace('_', '-')}"
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise DesignError(f"--{name.replace('_', '-')} must be finite and > 0 (it bounds "
-                                  f"a gain or actuator that must be > 0), got {value!r}")
+                raise DesignError(f"{option} must be finite and > 0 (it bounds a gain or "
+                                  f"actuator that must be > 0), got {value!r}")
+            if name != "force_max" and not GAIN_RANGE[0] <= value <= GAIN_RANGE[1]:
+                raise DesignError(f"{option} must be in [{GAIN_RANGE[0]:g}, {GAIN_RANGE[1]:g}] "
+                                  f"(limits.GAIN_RANGE, the gains a scenario admits), "
+                                  f"got {value!r}")
 
     def b_cap(self, radii: Sequence[float], out_degree: np.ndarray) -> tuple[float, str]:
         """The largest allowed b and what sets it (``"b_max"`` or ``"force_max"``)."""
@@ -210,10 +217,12 @@ def _closed_form(mu_min: float, a_max: float, b_cap: float, target: float | None
     """(a, b, best rate) for a real spectrum (see the module notes)."""
     if a_max * a_max / (4 * mu_min) * CRITICAL <= b_cap:
         best, a_best, b_best = a_max / 2, a_max, a_max * a_max / (4 * mu_min) * CRITICAL
-    else:
+    else:  # b capped: a just below 2 sqrt(b_cap mu_min), so the pair is complex
         best = math.sqrt(b_cap * mu_min)
-        a_best, b_best = 2 * best, b_cap
+        a_best, b_best = 2 * best / CRITICAL, b_cap
     if target is None or target > best:
+        return a_best, b_best, best
+    if target * target / mu_min * CRITICAL > b_cap:  # the target is the best: take it
         return a_best, b_best, best
     return 2 * target, target * target / mu_min * CRITICAL, best
 
@@ -284,33 +293,49 @@ def design_coordination(graph: Digraph, radii: Sequence[float] | None = None,
     (1.0, 0.25, 0.5, True)
     """
     bounds = CoordinationBounds() if bounds is None else bounds
-    if target is not None and not (math.isfinite(target) and target > 0):
-        raise DesignError(f"--target-rate must be finite and > 0 [1/s], got {target!r}")
+    check_target(target)
     _check_graph(graph)
     R = [1.0] * graph.n if radii is None else [float(r) for r in radii]
     out_degree = graph.out_degree()
     b_cap, b_limit = bounds.b_cap(R, out_degree)
+    if b_cap < GAIN_RANGE[0]:
+        raise DesignError(f"--force-max {bounds.force_max:g} caps b at {b_cap:.3g}, below "
+                          f"{GAIN_RANGE[0]:g} (limits.GAIN_RANGE): it excludes every admissible b")
     l11 = laplacian_spectrum(graph).l11_eigenvalues
     mus = _distinct(l11)
     aim = None if target is None else target * (1 + TARGET_MARGIN)
-    if np.all(np.abs(mus.imag) <= REAL_RTOL * np.abs(mus)):
+    if mus.size == 0:  # one robot: no link, A_cl is -a alone and b does nothing
+        best = bounds.a_max
+        a = best if aim is None or aim > best else aim
+        b = min(1.0, b_cap)
+        method = "no link: the rate is a"
+    elif np.all(np.abs(mus.imag) <= REAL_RTOL * np.abs(mus)):
         a, b, best = _closed_form(float(np.min(mus.real)), bounds.a_max, b_cap, target)
         method = "closed form"
     else:
         a, b, best, method = _numerical(l11, mus, bounds.a_max, b_cap, aim)
     rate = coordination_rate(l11, a, b)
     eigenvalues = closed_loop_eigenvalues(l11, a, b)
-    return CoordinationDesign(
+    design = CoordinationDesign(
         a=a, b=b, rate=rate, best_rate=max(best, rate) if target is None else best,
         target=target, method=method, b_cap=b_cap, b_limit=b_limit,
         defective=_defective(mus, a, b, rate), eigenvalues=eigenvalues,
         force=b * max(r * float(d) for r, d in zip(R, out_degree, strict=True)))
+    if not rate > 0:  # pragma: no cover - every a, b > 0 in the seed grid's corner converges
+        raise DesignError(f"no coordination gains with a positive rate were found within "
+                          f"a <= {bounds.a_max:g}, b <= {b_cap:g}")
+    return design
 
 
 def _numerical(l11: np.ndarray, mus: np.ndarray, a_max: float, b_cap: float,
                target: float | None) -> tuple[float, float, float, str]:
-    a_grid = np.linspace(0, a_max, SEED_GRID + 1)[1:]
-    b_grid = np.linspace(0, b_cap, SEED_GRID + 1)[1:]
+    # the problem scales as (a, b, alpha) -> (k a, k^2 b, k alpha): the seed grid is spaced in
+    # log over many decades below the bounds, and linearly near them
+    a_grid = np.union1d(np.geomspace(a_max * 1e-6, a_max, SEED_GRID),
+                        np.linspace(0, a_max, SEED_GRID + 1)[1:])
+    lowest_b = min(b_cap * 1e-12, a_max * a_max * 1e-4)  # converging b are below ~ a^2
+    b_grid = np.union1d(np.geomspace(lowest_b, b_cap, 2 * SEED_GRID),
+                        np.linspace(0, b_cap, SEED_GRID + 1)[1:])
     rates = rate_grid(l11, a_grid, b_grid)
     i, j = np.unravel_index(np.argmax(rates), rates.shape)
     a, b = float(a_grid[i]), float(b_grid[j])

@@ -31,8 +31,9 @@ from cpfkit.coordination.design import (
 )
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.errors import DesignError
-from cpfkit.limits import TIME_RANGE
+from cpfkit.limits import GAIN_RANGE, TIME_RANGE
 from cpfkit.simulation.rates import (
+    AGREEMENT,
     PredictedRates,
     RateComparison,
     compare_rates,
@@ -46,6 +47,7 @@ from cpfkit.symbolic.control_law import law_options
 from cpfkit.symbolic.path_design import (
     PathFollowingBounds,
     PathFollowingDesign,
+    check_target,
     design_path_following,
 )
 
@@ -118,6 +120,12 @@ class DesignResult:
         return self.coordination.met and self.path_following.met
 
     @property
+    def warnings(self) -> tuple[str, ...]:
+        """The notes that call the design into question (a run outside Proposition 1, a
+        prediction the run contradicts)."""
+        return tuple(n for n in self.notes if n.startswith("WARNING"))
+
+    @property
     def exit_code(self) -> int:
         """0 when the design meets the target, 1 when no design within the bounds can."""
         return 0 if self.met else 1
@@ -156,7 +164,7 @@ class DesignResult:
             "measured": None if self.comparison is None else {
                 "duration": self.duration, "peaks": self.peaks,
                 "rows": [r.as_dict() for r in self.comparison.rows]},
-            "notes": list(self.notes),
+            "notes": list(self.notes), "warnings": list(self.warnings),
         }
 
 
@@ -193,6 +201,21 @@ def _readable(scenario: Scenario, gains: dict[str, float], target: float | None
                 and _keeps(predicted_rates(_with(scenario, rounded)), exact, target)):
             return rounded
     return gains
+
+
+def _measure_notes(comparison: RateComparison) -> list[str]:
+    """Warnings for a governed prediction the run contradicts, or a run that checks none."""
+    notes = []
+    for row in comparison.rows:
+        if row.agree is False:
+            notes.append(f"WARNING: the measured rate of the {row.error} error, "
+                         f"{row.fitted.rate:.4g} 1/s, is {100 * row.relative:+.1f} % from the "
+                         f"predicted {row.predicted.rate:.4g} 1/s (more than "
+                         f"{100 * AGREEMENT:g} %): the linearisation does not describe this run")
+    if not any(row.governs for row in comparison.rows):
+        notes.append("no prediction could be checked against this run: in every error more "
+                     "than the slowest mode shapes the tail (see the notes of the table)")
+    return notes
 
 
 def _comment(scenario: Scenario, target: float | None, gains: dict[str, float]) -> str:
@@ -246,8 +269,7 @@ def design(scenario: Scenario, text: str, *, target: float | None = None,
         For a target <= 0, bounds that admit no gain, or a graph without a globally
         reachable vertex (no rate exists).
     """
-    if target is not None and not (math.isfinite(target) and target > 0):
-        raise DesignError(f"--target-rate must be finite and > 0 [1/s], got {target!r}")
+    check_target(target)
     cb = coordination_bounds or CoordinationBounds()
     pb = path_bounds or PathFollowingBounds(eps0=(scenario.gains.eps0, scenario.gains.eps0))
     delta = law_options(scenario.law)["delta"]
@@ -268,7 +290,12 @@ def design(scenario: Scenario, text: str, *, target: float | None = None,
         # The errors decay at the slower loop's rate: the faster one gets the least gain
         # for SPARE times that rate, not more.
         spare = SPARE * min(coordination.best_rate, path.best_rate)
-        if coordination.best_rate > spare:
+        if not spare > 0:  # pragma: no cover - both designs have positive rates
+            raise DesignError(f"the best rates are {coordination.best_rate:.3g} and "
+                              f"{path.best_rate:.3g} 1/s: no design within the bounds converges")
+        if spare < GAIN_RANGE[0]:
+            pass  # a rate below the gains' range: both loops stay at their fastest
+        elif coordination.best_rate > spare:
             coordination = design_coordination(scenario.graph, radii, cb, spare)
             aims["coordination"] = spare
         elif path.best_rate > spare:
@@ -277,6 +304,12 @@ def design(scenario: Scenario, text: str, *, target: float | None = None,
             aims["path_following"] = spare
     gains = _readable(scenario, {**path.gains, "a": coordination.a, "b": coordination.b},
                       target)
+    outside = {k: v for k, v in gains.items() if not GAIN_RANGE[0] <= v <= GAIN_RANGE[1]}
+    if outside:
+        shown = ", ".join(f"{k} = {v:.3g}" for k, v in outside.items())
+        raise DesignError(f"the designed {shown} falls outside [{GAIN_RANGE[0]:g}, "
+                          f"{GAIN_RANGE[1]:g}] (limits.GAIN_RANGE, the gains a scenario admits): "
+                          "the target or the bounds ask for gains no scenario can hold")
     new_text, designed = with_gains(text, gains, scenario.name,
                                     comment=_comment(scenario, target, gains))
     designed = replace(designed, law=scenario.law, name=scenario.name)
@@ -287,8 +320,17 @@ def design(scenario: Scenario, text: str, *, target: float | None = None,
         sim = simulate(replace(designed, duration=duration), backend="c")
         comparison = compare_rates(sim)
         peaks = {name: float(np.max(np.abs(sim.series(name)))) for name in ("F", "N")}
+        if sim.crossings:
+            first = sim.crossings[0]
+            more = f" and {len(sim.crossings) - 1} more" if len(sim.crossings) > 1 else ""
+            notes.append(f"WARNING: in the measuring run a speed reaches v = 0 (robot "
+                         f"{first.robot} at t = {first.time:.4g} s{more}), outside the "
+                         "assumption of Proposition 1: bound the gains that drive the speed "
+                         "(--force-max, --a-max, --b-max)")
+    if comparison is not None:
+        notes += _measure_notes(comparison)
     if coordination.defective:
-        notes.append("the coordination optimum is critical damping: its slowest eigenvalue is "
+        notes.append("the coordination design is critical damping: its slowest eigenvalue is "
                      "a double root, so the coordination errors decay like "
                      "(1 + rate t) e^(-rate t)")
     return DesignResult(

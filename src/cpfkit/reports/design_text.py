@@ -86,11 +86,15 @@ def _text(result: DesignResult) -> str:
         lines.append(f"  peaks over the run: |F| <= {_g(result.peaks['F'])} N, |N| <= "
                      f"{_g(result.peaks['N'])} N m (the limits above are per unit error; "
                      "the start's errors are larger)")
-    lines += [f"note: {n}" for n in result.notes]
+    lines += [n if n.startswith("WARNING") else f"note: {n}" for n in result.notes]
     lines.append("")
     if result.met:
-        lines.append("verdict: the design meets the target" if result.target is not None
-                     else "verdict: designed")
+        verdict = ("verdict: the design meets the target" if result.target is not None
+                   else "verdict: designed")
+        if result.warnings:
+            verdict += f", with {len(result.warnings)} warning" + (
+                "s" if len(result.warnings) > 1 else "") + " above"
+        lines.append(verdict)
     else:
         lines.append(f"verdict: NO design within the bounds meets the target "
                      f"{result.target:g} 1/s: the best reachable rates are "

@@ -28,8 +28,10 @@ def rate_table(comparison: RateComparison) -> tuple[list[str], list[list[str]], 
     for row in comparison.rows:
         rel = row.relative
         if row.agree is None:
-            notes.append(row.note or row.fitted.reason)
-            verdict = f"not asked [{len(notes)}]"
+            note = row.note or row.fitted.reason
+            if note not in notes:  # one number per reason
+                notes.append(note)
+            verdict = f"not asked [{notes.index(note) + 1}]"
         else:
             verdict = f"{'yes' if row.agree else 'NO'} (within {100 * AGREEMENT:g} %)"
         window = ("-" if row.fitted.window is None

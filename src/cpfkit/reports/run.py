@@ -181,7 +181,8 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
             finished("simulate", began, _simulation_detail(simulation, error))
 
             began = time.perf_counter()
-            figures = run_figures(simulation, eigen)
+            rates = None if simulation is None else compare_rates(simulation)
+            figures = run_figures(simulation, eigen, rates=rates)
             written = write_figures(figures, tmp, figure_format)
             files.update(written.files)
             if animate and simulation is not None:
@@ -204,7 +205,7 @@ def run(scenario: Scenario | str | Path | None = None, out: str | Path = DEFAULT
                            captions=MappingProxyType({f.name: f.caption for f in figures}),
                            stage_seconds=MappingProxyType(dict(seconds)),
                            claim_workers=workers,
-                           rates=None if simulation is None else compare_rates(simulation))
+                           rates=rates)
         blocks = report_blocks(result)
         (tmp / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
         (tmp / "report.html").write_text(

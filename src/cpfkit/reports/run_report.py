@@ -56,10 +56,12 @@ from cpfkit.reports.figures import (
     plot_speeds,
     xi_unit,
 )
+from cpfkit.reports.rate_figure import plot_rates
 from cpfkit.reports.rate_table import rate_table
 from cpfkit.reports.run_result import PACKAGE_DIR, STAGES, RunResult, build_commands
 from cpfkit.reports.trajectory import settling_text
 from cpfkit.simulation.metrics import SETTLING_TOLERANCE
+from cpfkit.simulation.rates import RateComparison
 from cpfkit.simulation.simulate import SimulationResult
 from cpfkit.symbolic.control_law import law_label
 from cpfkit.symbolic.curve import CurvePath
@@ -92,8 +94,10 @@ def _stacked(size: tuple[float, float] = (7.2, 7.0)) -> tuple[Figure, list]:
 
 
 def run_figures(simulation: SimulationResult | None, eigen: EigenReport,
-                tolerance: float = SETTLING_TOLERANCE) -> list[ReportFigure]:
-    """The figures of the report, in report order (none of the simulation's if it is None)."""
+                tolerance: float = SETTLING_TOLERANCE,
+                rates: RateComparison | None = None) -> list[ReportFigure]:
+    """The figures of the report, in report order (none of the simulation's if it is None;
+    the rates figure with ``rates``)."""
     out: list[ReportFigure] = []
     if simulation is not None:
         unit = xi_unit(simulation)
@@ -136,6 +140,14 @@ def run_figures(simulation: SimulationResult | None, eigen: EigenReport,
         out.append(ReportFigure("controls", figure,
                                 "The actuator effort the design asks for: force F_i [N] and "
                                 "torque N_i [N m] (m = I = 1)."))
+        if rates is not None:
+            out.append(ReportFigure("rates", plot_rates(simulation, rates),
+                                    "Convergence rates: each error on a log scale, measured "
+                                    "from where the run settles; over its tail, drawn 30 "
+                                    "times above it, the fitted exponential (black, dashed) "
+                                    "and the slope of the predicted rate from the same start "
+                                    "(dotted). Their rates [1/s] are in the legend and in the "
+                                    "table above."))
     out.append(ReportFigure("eigenvalues", plot_eigen_report(eigen).figure,
                             "Left: the Laplacian spectrum sigma(L) (circles) and the "
                             "closed-loop eigenvalues of A_cl (20) (crosses). Right: the "
@@ -386,6 +398,8 @@ def _rate_blocks(result: RunResult) -> list[Block]:
     ]
     if notes:
         blocks.append(Items(tuple(f"[{k}] {n}" for k, n in enumerate(notes, start=1))))
+    if "rates" in result.files:
+        blocks.append(Image(result.files["rates"], _caption(result, "rates")))
     return blocks
 
 

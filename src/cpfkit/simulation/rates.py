@@ -26,20 +26,38 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from scipy.ndimage import maximum_filter1d
+
+from cpfkit.symbolic.curve import CurvePath
 
 if TYPE_CHECKING:
     from cpfkit.simulation.scenario import Scenario
     from cpfkit.simulation.simulate import SimulationResult
     from cpfkit.symbolic.path_design import OperatingPoint
 
-__all__ = ["AGREEMENT", "CURVATURE_SAMPLES", "SEPARATION", "FittedRate", "PredictedRate",
-           "PredictedRates", "RateComparison", "RateRow", "compare_rates", "coordination_error",
-           "fit_rate", "operating_points", "path_errors", "predicted_rates", "settled_norm",
-           "slowest_two", "upper_hull"]
+__all__ = [
+    "AGREEMENT",
+    "CURVATURE_SAMPLES",
+    "SEPARATION",
+    "FittedRate",
+    "PredictedRate",
+    "PredictedRates",
+    "RateComparison",
+    "RateRow",
+    "SettledError",
+    "compare_rates",
+    "coordination_error",
+    "fit_rate",
+    "operating_points",
+    "path_errors",
+    "predicted_rates",
+    "settled_norm",
+    "slowest_two",
+    "upper_hull",
+]
 
 #: The tail starts once the error stays below this fraction of its peak ...
 TAIL_START = 1e-3
@@ -58,6 +76,8 @@ MIN_DECADES = 2.0
 #: A tail with this many peaks oscillates, and is fitted through them: the peaks of a damped
 #: oscillation lie on the line of its decay, whatever its phase.
 MIN_PEAKS = 2
+#: Parameters at which a curve's curvature is evaluated for its range.
+CURVE_SAMPLES = 1025
 #: Curvatures sampled along a curve for its operating points (c_c^2 evenly spaced).
 CURVATURE_SAMPLES = 5
 #: A prediction and a fit agree when they are this close, relative.
@@ -82,12 +102,16 @@ class FittedRate:
         How many factors of 10 the error falls over the window.
     reason : str
         Why no rate was fitted, or ``""``.
+    start_level : float or None
+        The fitted line's value at the window's start: the line is
+        ``start_level exp(-rate (t - window[0]))``.
     """
 
     rate: float | None
     window: tuple[float, float] | None
     decades: float
     reason: str = ""
+    start_level: float | None = None
 
 
 def upper_hull(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -143,27 +167,47 @@ def _floor(e: np.ndarray, peak: float) -> float:
     return level if level <= FLOOR_BELOW * peak else 0.0
 
 
-def settled_norm(components: np.ndarray) -> np.ndarray:
+class SettledError(NamedTuple):
+    """An error measured from where its run settles, and the floor it settled at.
+
+    Attributes
+    ----------
+    values : numpy.ndarray
+    floor : float
+        The floor of the error as simulated (before the settled state is taken off; 0 when
+        it has not settled): rounding steps of that size stay in ``values``.
+    """
+
+    values: np.ndarray
+    floor: float
+
+
+def settled_norm(components: np.ndarray) -> SettledError:
     """The norm of each row of ``components`` (K+1, m), measured from where the run settles.
 
     RK4 holds a fleet at an equilibrium offset from the exact one by O(dt^4) (about
     1e-11 rad in psi_e at dt = 0.01 s). When the run has settled there (the norm has a
     floor, see :func:`fit_rate`), each component's mean over the last 10 % is taken off,
-    so the tail runs on down to rounding.
+    so the tail runs on further down.
     """
     c = np.asarray(components, dtype=float)
     e = np.sqrt(np.sum(c * c, axis=1))
     peak = float(np.max(e, initial=0.0))
     if not (peak > 0 and np.all(np.isfinite(e))):
-        return e
-    if _floor(e, peak) == 0.0:
-        return e
+        return SettledError(e, 0.0)
+    floor = _floor(e, peak)
+    if floor == 0.0:
+        return SettledError(e, 0.0)
     d = c - np.mean(c[-max(2, e.size // 10):], axis=0)
-    return np.sqrt(np.sum(d * d, axis=1))
+    return SettledError(np.sqrt(np.sum(d * d, axis=1)), floor)
 
 
-def fit_rate(t: np.ndarray, error: np.ndarray) -> FittedRate:
+def fit_rate(t: np.ndarray, error: np.ndarray, floor: float = 0.0) -> FittedRate:
     """Fit ``e(t) ~ C exp(-rate t)`` to the tail of ``error`` (see the module notes).
+
+    ``floor`` is the level the error settled at before its settled state was taken off
+    (:class:`SettledError`): the tail ends at ten times it at least, since the state
+    moves by rounding steps of that size.
 
     Examples
     --------
@@ -180,8 +224,9 @@ def fit_rate(t: np.ndarray, error: np.ndarray) -> FittedRate:
     if peak == 0.0:
         return FittedRate(None, None, 0.0, "the error is 0 throughout")
     envelope = np.maximum.accumulate(e[::-1])[::-1]
-    floor = _floor(e, peak)
-    end_level = max(100 * floor, TAIL_END * peak, 1e-300)
+    floor_here = _floor(e, peak)
+    end_level = max(100 * floor_here, 10 * floor, TAIL_END * peak, 1e-300)
+    floor = max(floor_here, floor)
     below_start = envelope < TAIL_START * peak
     if not below_start[-1]:
         return FittedRate(None, None, 0.0, f"the error never falls below {TAIL_START:g} of its "
@@ -196,7 +241,7 @@ def fit_rate(t: np.ndarray, error: np.ndarray) -> FittedRate:
     top, bottom = float(envelope[start]), float(envelope[stop])
     decades = math.log10(top / bottom) / 2 if bottom > 0 else 0.0
     if decades >= MIN_DECADES:
-        start = int(np.argmax(envelope <= top * 10.0 ** -decades))
+        start += int(np.argmax(envelope[start:] <= top * 10.0 ** -decades))
     if stop - start < 10 or decades < MIN_DECADES:
         ending = (f"the rounding floor {floor:.1e}" if floor > 0 else "the end of the run "
                   "(lengthen it)")
@@ -205,11 +250,15 @@ def fit_rate(t: np.ndarray, error: np.ndarray) -> FittedRate:
                           f" before {ending}: too short to fit")
     peaks = _peaks(t, e, start, stop)
     if peaks.size >= MIN_PEAKS:  # an oscillating tail: the line through its peaks
-        slope = np.polyfit(t[peaks], np.log(e[peaks]), 1)[0]
+        slope, intercept = np.polyfit(t[peaks], np.log(e[peaks]), 1)
     else:
         window = slice(start, stop + 1)
-        slope = np.polyfit(t[window], np.log(envelope[window]), 1)[0]
-    return FittedRate(float(-slope), (float(t[start]), float(t[stop])), decades)
+        slope, intercept = np.polyfit(t[window], np.log(envelope[window]), 1)
+    if not (np.isfinite(slope) and np.isfinite(intercept)):
+        return FittedRate(None, (float(t[start]), float(t[stop])), decades,
+                          "the tail's logarithm has no finite slope")
+    return FittedRate(float(-slope), (float(t[start]), float(t[stop])), decades,
+                      start_level=float(np.exp(intercept + slope * t[start])))
 
 
 def operating_points(scenario: Scenario) -> tuple[OperatingPoint, ...]:
@@ -232,10 +281,9 @@ def operating_points(scenario: Scenario) -> tuple[OperatingPoint, ...]:
 
 
 def _curvatures(path: Any) -> list[float]:
-    domain = getattr(path, "domain", None)
-    if domain is None:
+    if not isinstance(path, CurvePath):
         return [float(path.curvature_at(np.zeros(1))[0])]
-    tau = np.linspace(domain[0], domain[1], 257)
+    tau = np.linspace(*path.curve.domain, CURVE_SAMPLES)
     c2 = np.asarray(path.curvature_at(tau), dtype=float) ** 2
     return [float(math.sqrt(x)) for x in np.linspace(c2.min(), c2.max(), CURVATURE_SAMPLES)]
 
@@ -477,15 +525,14 @@ class RateComparison:
         return all(r.agree is not False for r in self.rows)
 
 
-def path_errors(sim: SimulationResult) -> np.ndarray:
-    """``|(x_e, y_e, psi_e)|`` of each robot from where it settles (:func:`settled_norm`),
-    shape (K+1, n)."""
+def path_errors(sim: SimulationResult) -> list[SettledError]:
+    """``|(x_e, y_e, psi_e)|`` of each robot from where it settles (:func:`settled_norm`)."""
     parts = np.stack([sim.series(k) for k in ("x_e", "y_e", "psi_e")], axis=-1)
-    return np.column_stack([settled_norm(parts[:, i]) for i in range(sim.n)])
+    return [settled_norm(parts[:, i]) for i in range(sim.n)]
 
 
-def coordination_error(sim: SimulationResult) -> np.ndarray:
-    """``|(eta_1..eta_n, xi_i - xi_j over the edges)|`` from where it settles, shape (K+1,)."""
+def coordination_error(sim: SimulationResult) -> SettledError:
+    """``|(eta_1..eta_n, xi_i - xi_j over the edges)|`` from where it settles."""
     _labels, edges = sim.coordination_errors()
     return settled_norm(np.column_stack([sim.series("eta"), edges]))
 
@@ -509,7 +556,7 @@ def compare_rates(sim: SimulationResult) -> RateComparison:
     scenario = sim.scenario
     predicted = predicted_rates(scenario)
     caveats = []
-    if any(getattr(r.path, "domain", None) is not None for r in scenario.robots):
+    if any(isinstance(r.path, CurvePath) for r in scenario.robots):
         caveats.append("the curvature varies along a curve, so the loop is time-varying and "
                        "the prediction is the frozen-curvature rate")
     if sim.crossings:
@@ -518,7 +565,7 @@ def compare_rates(sim: SimulationResult) -> RateComparison:
     errors = path_errors(sim)
     rows = []
     for i, p in enumerate(predicted.path_following):
-        fitted = fit_rate(sim.t, errors[:, i])
+        fitted = fit_rate(sim.t, *errors[i])
         rows.append(_row(f"path following, robot {i + 1}", p, fitted,
                          caveat or _unsettled(sim, i, fitted)))
     if predicted.coordination is None:
@@ -527,5 +574,5 @@ def compare_rates(sim: SimulationResult) -> RateComparison:
     else:
         why = caveat
     rows.append(_row("coordination", predicted.coordination,
-                     fit_rate(sim.t, coordination_error(sim)), why))
+                     fit_rate(sim.t, *coordination_error(sim)), why))
     return RateComparison(predicted, tuple(rows))

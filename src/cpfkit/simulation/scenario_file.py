@@ -19,7 +19,7 @@ __all__ = ["with_gains"]
 
 _HEADER = re.compile(r"^\s*\[\s*gains\s*\]\s*(#.*)?$")
 _TABLE = re.compile(r"^\s*\[")
-_KEY = re.compile(r"^\s*([A-Za-z0-9_]+)\s*=")
+_KEY = re.compile(r"""^\s*["']?([A-Za-z0-9_]+)["']?\s*=""")
 #: A comment line above ``[gains]`` that starts like the new comment's first line, to this
 #: many characters, is an old one of the same writer and is replaced.
 COMMENT_KEY = 24
@@ -28,6 +28,14 @@ COMMENT_KEY = 24
 def _number(value: float) -> str:
     text = repr(float(value))
     return text if any(c in text for c in ".en") else text + ".0"
+
+
+def _toml(text: str, name: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario {name!r}: its [gains] table cannot be rewritten: "
+                            f"{exc}") from None
 
 
 def with_gains(text: str, gains: Mapping[str, float], name: str = "scenario",
@@ -63,7 +71,8 @@ def with_gains(text: str, gains: Mapping[str, float], name: str = "scenario",
     """
     lines = text.splitlines()
     headers = [k for k, line in enumerate(lines) if _HEADER.match(line)]
-    if not headers and "gains" in tomllib.loads(text):
+    old = _toml(text, name)
+    if not headers and "gains" in old:
         raise ScenarioError(f"scenario {name!r}: its gains are not a [gains] table (inline or "
                             "dotted keys), so they cannot be rewritten; write them as a "
                             "[gains] table")
@@ -91,7 +100,7 @@ def with_gains(text: str, gains: Mapping[str, float], name: str = "scenario",
         first = next((k for k, line in enumerate(lines) if _TABLE.match(line)), len(lines))
         lines = (lines[:first] + notes + ["[gains]", *written.values(), ""] + lines[first:])
     new_text = "\n".join(lines) + "\n"
-    old, new = tomllib.loads(text), tomllib.loads(new_text)
+    new = _toml(new_text, name)
     same = ({k: v for k, v in new.items() if k != "gains"}
             == {k: v for k, v in old.items() if k != "gains"})
     if not same or new.get("gains") != {**old.get("gains", {}), **gains}:

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
@@ -42,7 +42,8 @@ from cpfkit.symbolic.functions import GAIN_NAMES
 from cpfkit.symbolic.linearisation import linearisation_function, local_rate
 
 __all__ = ["DEFAULT_K_MAX", "DEFAULT_K_MIN", "OperatingPoint", "PathFollowingBounds",
-           "PathFollowingDesign", "characteristic_coefficients", "design_path_following"]
+           "PathFollowingDesign", "characteristic_coefficients", "check_target",
+           "design_path_following"]
 
 #: Default upper bound of k1, k3, k4 [1/s] when none is given.
 DEFAULT_K_MAX = 10.0
@@ -76,6 +77,18 @@ class OperatingPoint:
     v: float
     c_c: float
     robots: tuple[int, ...] = ()
+
+
+def check_target(target: float | None) -> None:
+    """A target rate must lie in :data:`~cpfkit.limits.GAIN_RANGE` [1/s] (None: no target)."""
+    if target is None:
+        return
+    if not (math.isfinite(target) and target > 0):
+        raise DesignError(f"--target-rate must be finite and > 0 [1/s], got {target!r}")
+    if not GAIN_RANGE[0] <= target <= GAIN_RANGE[1]:
+        raise DesignError(f"--target-rate must be in [{GAIN_RANGE[0]:g}, {GAIN_RANGE[1]:g}] 1/s "
+                          f"(limits.GAIN_RANGE: the gains that meet it must fit a scenario), "
+                          f"got {target!r}")
 
 
 def characteristic_coefficients(M: ca.SX) -> list[ca.SX]:
@@ -227,7 +240,14 @@ def _starts(start: Mapping[str, float], bounds: PathFollowingBounds) -> list[lis
     middle = [(lo + hi) / 2 for lo, hi in zip(low, high, strict=True)]
     upper = [lo + 0.9 * (hi - lo) for lo, hi in zip(low, high, strict=True)]
     lower = [lo + 0.1 * (hi - lo) for lo, hi in zip(low, high, strict=True)]
-    return [given, middle, upper, lower]
+    geometric = [math.sqrt(lo * hi) for lo, hi in zip(low, high, strict=True)]
+    return [given, middle, upper, lower, geometric]
+
+
+def _ladder(bounds: PathFollowingBounds) -> list[float]:
+    """The upper bounds of nested boxes up to ``k_max``: 10, 100, ... [1/s] below it, then it."""
+    return [k for k in (10.0 ** j for j in range(1, 7)) if bounds.k_min <= k < bounds.k_max] + [
+        bounds.k_max]
 
 
 def _gain_cost(x: Any, bounds: PathFollowingBounds) -> Any:
@@ -258,11 +278,20 @@ def _solve(points: Sequence[OperatingPoint], bounds: PathFollowingBounds,
     for start in starts:
         x0 = [*start, 0.0 if target is None else target]
         res = solver(x0=x0, lbx=[*low, a_lo], ubx=[*high, a_hi], lbg=lbg, ubg=ubg)
-        if solver.stats()["success"]:
-            values = np.asarray(res["x"]).ravel()[:5]
+        # IPOPT's point is kept whatever its status (it may stop at its iteration limit
+        # on a wide box); the caller re-evaluates every point and keeps the feasible ones
+        values = np.asarray(res["x"]).ravel()[:5]
+        if np.all(np.isfinite(values)):
             values = np.minimum(np.maximum(values, low), high)
             found.append(dict(zip(GAIN_NAMES, (float(v) for v in values), strict=True)))
     return found
+
+
+def _feasible(points: Sequence[OperatingPoint], bounds: PathFollowingBounds,
+              law: PathFollowingLaw | None, gains: Mapping[str, float]) -> bool:
+    """Whether ``gains`` keep the torque limit (the box holds by construction)."""
+    return bounds.torque_max is None or _torque(points, gains, law) <= bounds.torque_max * (
+        1 + 1e-9)
 
 
 def _least_torque(points: Sequence[OperatingPoint], bounds: PathFollowingBounds,
@@ -274,12 +303,14 @@ def _least_torque(points: Sequence[OperatingPoint], bounds: PathFollowingBounds,
                        {"x": ca.vertcat(x[:5], t), "f": t,
                         "g": ca.vertcat(t - torque, t + torque)}, _IPOPT)
     low, high = _box(bounds)
-    best = math.inf
-    for start in starts:
+    corner = [*low[:4], high[4]]  # the least gains and the widest boundary layer
+    best = _torque(points, dict(zip(GAIN_NAMES, corner, strict=True)), law)
+    for start in [corner, *starts]:
         res = solver(x0=[*start, 1e3], lbx=[*low, 0.0], ubx=[*high, math.inf],
                      lbg=0.0, ubg=math.inf)
         gains = np.minimum(np.maximum(np.asarray(res["x"]).ravel()[:5], low), high)
-        best = min(best, _torque(points, dict(zip(GAIN_NAMES, gains, strict=True)), law))
+        if np.all(np.isfinite(gains)):
+            best = min(best, _torque(points, dict(zip(GAIN_NAMES, gains, strict=True)), law))
     return best
 
 
@@ -315,8 +346,7 @@ def design_path_following(points: Sequence[OperatingPoint], bounds: PathFollowin
     points = tuple(points)
     if not points:
         raise DesignError("the design needs at least one operating point (v, c_c), got none")
-    if target is not None and not (math.isfinite(target) and target > 0):
-        raise DesignError(f"--target-rate must be finite and > 0 [1/s], got {target!r}")
+    check_target(target)
     starts = _starts(start, bounds)
     if bounds.torque_max is not None:
         least = _least_torque(points, bounds, law, starts)
@@ -324,17 +354,30 @@ def design_path_following(points: Sequence[OperatingPoint], bounds: PathFollowin
             raise DesignError(
                 f"--torque-max {bounds.torque_max:g} excludes every admissible gain: within the "
                 f"bounds a unit error asks at least {least:.6g} N m of torque")
-    found = _solve(points, bounds, law, None, starts)
     given = dict(zip(GAIN_NAMES, starts[0], strict=True))
+    found: list[dict[str, float]] = []
+    seeds: list[list[float]] = []
+    for k_max in _ladder(bounds):  # nested boxes: a wide box's IPOPT starts from a narrow's best
+        box = replace(bounds, k_max=k_max)
+        tries = [*_starts(start, box), *seeds] if not seeds else [*_starts(start, box)[:1], *seeds]
+        here = [g for g in _solve(points, box, law, None, tries)
+                if _feasible(points, bounds, law, g)]
+        if here:
+            best_here = max(here, key=lambda g: min(_rates(points, g, law)))
+            seeds = [[best_here[n] for n in GAIN_NAMES]]
+        found += here
     if not found:
-        found = [given]
+        raise DesignError("the path-following design found no gains within the bounds that "
+                          "keep --torque-max: IPOPT failed from every start (narrow the box: "
+                          "--k-max, --eps0)")
     rates = [min(_rates(points, g, law)) for g in found]
     k = int(np.argmax(rates))
     gains, best = found[k], rates[k]
     if target is not None and best >= target:
         aim = target * (1 + TARGET_MARGIN)
         least = [g for g in _solve(points, bounds, law, aim, [list(gains.values()), *starts])
-                 if min(_rates(points, g, law)) >= target * (1 - 1e-12)]
+                 if min(_rates(points, g, law)) >= target * (1 - 1e-12)
+                 and _feasible(points, bounds, law, g)]
         if least:
             cost = [_gain_cost([g[n] for n in GAIN_NAMES], bounds) for g in least]
             gains = least[int(np.argmin(cost))]
