@@ -22,7 +22,7 @@ import os
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -34,7 +34,8 @@ from cpfkit.symbolic.path_family import ARC, PathFamily
 if TYPE_CHECKING:
     from cpfkit.symbolic.control_law import PathFollowingLaw
 
-__all__ = ["COMPILER", "LIBRARY_FLAGS", "build_library", "cache_dir", "run_compiler"]
+__all__ = ["COMPILER", "LIBRARY_FLAGS", "OUTPUT", "build_library", "cache_dir", "cached_build",
+           "run_compiler"]
 
 #: C compiler used for the shared library (``$CC`` if set).
 COMPILER = "gcc"
@@ -112,14 +113,35 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
     package: CPackage = library_sources(precision, law, family)  # type: ignore[arg-type]
     cc = _compiler()
     flags = [*LIBRARY_FLAGS, *extra_flags]
+    stem = f"libcpf-{precision}-{package.law.sigma_kind}-{family.kind}"
+    return cached_build(stem, package.files,
+                        [[cc, *flags, "-o", OUTPUT, "cpf_gen.c", "cpf.c", "-lm"]], cache)
+
+
+#: Placeholder for the shared object's path in the commands of :func:`cached_build`.
+OUTPUT = "{out}"
+
+
+def cached_build(stem: str, files: Mapping[str, str], commands: Sequence[Sequence[str]],
+                 cache: str | Path | None = None) -> Path:
+    """Build a shared object from ``files`` by ``commands``, cached by a hash of everything.
+
+    The commands run in a temporary directory holding ``files``; :data:`OUTPUT` in a
+    command stands for the shared object it writes. The key is the sha256 of the files,
+    the commands and the compiler's ``--version``; the object is moved into place
+    atomically with its sha256 beside it (see the module notes).
+    """
+    cc = _compiler()
     version = _compiler_version(cc)
     key = hashlib.sha256()
-    for name, text in package.files.items():
+    for name, text in files.items():
         key.update(name.encode() + b"\0" + text.encode() + b"\0")
-    key.update("\0".join([cc, *flags, version]).encode())
+    for command in commands:
+        key.update("\0".join(command).encode() + b"\1")
+    key.update(version.encode())
     root = Path(os.path.abspath(cache if cache is not None else cache_dir()))  # cwd=build below
     digest = key.hexdigest()[:KEY_HEX_DIGITS]
-    target = root / f"libcpf-{precision}-{package.law.sigma_kind}-{family.kind}-{digest}.so"
+    target = root / f"{stem}-{digest}.so"
     if target.is_file():
         if _intact(target):
             return target
@@ -135,10 +157,11 @@ def build_library(precision: str = "double", *, cache: str | Path | None = None,
         target = root / target.name
         build = tempfile.mkdtemp(prefix=".build-", dir=root)
     try:
-        for name, text in package.files.items():
+        for name, text in files.items():
             (Path(build) / name).write_text(text, encoding="utf-8")
         out = Path(build) / target.name
-        run_compiler([cc, *flags, "-o", str(out), "cpf_gen.c", "cpf.c", "-lm"], cwd=build)
+        for command in commands:
+            run_compiler([str(out) if c == OUTPUT else c for c in command], cwd=build)
         checksum = Path(build) / _checksum_of(target).name
         checksum.write_text(_sha256(out), encoding="ascii")
         os.replace(checksum, _checksum_of(target))

@@ -1,0 +1,73 @@
+/* The batched kernels' dispatcher: which instruction sets this CPU has. */
+#include <stddef.h>
+
+#include "cpf_batch.h"
+
+int cpf_batch_run_generic(const cpf_batch_fleet *f, double h, long steps, double *states,
+                          double *trajectory);
+int cpf_batch_rhs_generic(long count, const double *states, const double *paths,
+                          const double *gains, const double *leader, const double *lxi,
+                          double *rates);
+#if CPF_BATCH_X86
+int cpf_batch_run_avx2(const cpf_batch_fleet *f, double h, long steps, double *states,
+                       double *trajectory);
+int cpf_batch_rhs_avx2(long count, const double *states, const double *paths,
+                       const double *gains, const double *leader, const double *lxi,
+                       double *rates);
+int cpf_batch_run_avx512(const cpf_batch_fleet *f, double h, long steps, double *states,
+                         double *trajectory);
+int cpf_batch_rhs_avx512(long count, const double *states, const double *paths,
+                         const double *gains, const double *leader, const double *lxi,
+                         double *rates);
+#endif
+
+int cpf_batch_supported(int kernel) {
+  switch (kernel) {
+    case CPF_BATCH_GENERIC: return 1;
+#if CPF_BATCH_X86
+    case CPF_BATCH_AVX2: return __builtin_cpu_supports("avx2") ? 1 : 0;
+    case CPF_BATCH_AVX512:
+      return (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq")) ? 1 : 0;
+#endif
+    default: return 0;
+  }
+}
+
+int cpf_batch_width(int kernel) {
+  switch (kernel) {
+    case CPF_BATCH_GENERIC: return 4;
+    case CPF_BATCH_AVX2: return 4;
+    case CPF_BATCH_AVX512: return 8;
+    default: return 0;
+  }
+}
+
+int cpf_batch_run(int kernel, const cpf_batch_fleet *fleet, double h, long steps,
+                  double *states, double *trajectory) {
+  if (!cpf_batch_supported(kernel)) return CPF_BATCH_EKERNEL;
+  switch (kernel) {
+#if CPF_BATCH_X86
+    case CPF_BATCH_AVX2: return cpf_batch_run_avx2(fleet, h, steps, states, trajectory);
+    case CPF_BATCH_AVX512: return cpf_batch_run_avx512(fleet, h, steps, states, trajectory);
+#endif
+    default: return cpf_batch_run_generic(fleet, h, steps, states, trajectory);
+  }
+}
+
+int cpf_batch_rhs(int kernel, long count, const double *states, const double *paths,
+                  const double *gains, const double *leader, const double *lxi,
+                  double *rates) {
+  if (!cpf_batch_supported(kernel)) return CPF_BATCH_EKERNEL;
+  if (count < 0 || !states || !paths || !gains || !leader || !lxi || !rates) {
+    return CPF_BATCH_EARG;
+  }
+  switch (kernel) {
+#if CPF_BATCH_X86
+    case CPF_BATCH_AVX2:
+      return cpf_batch_rhs_avx2(count, states, paths, gains, leader, lxi, rates);
+    case CPF_BATCH_AVX512:
+      return cpf_batch_rhs_avx512(count, states, paths, gains, leader, lxi, rates);
+#endif
+    default: return cpf_batch_rhs_generic(count, states, paths, gains, leader, lxi, rates);
+  }
+}

@@ -1,0 +1,44 @@
+/*
+ * Batched fleet kernels: W replicas of one fleet, advanced together (see
+ * cpf_batch_kernel.c). Every array is [item][field][lane] with W lanes, W the
+ * kernel's width (cpf_batch_width); a lane is one replica.
+ */
+#ifndef CPF_BATCH_H
+#define CPF_BATCH_H
+
+#include "cpf_batch_config.h"
+
+#define CPF_BATCH_OK 0
+#define CPF_BATCH_EARG 1
+#define CPF_BATCH_ENOMEM 2
+#define CPF_BATCH_EKERNEL 3
+
+#define CPF_BATCH_GENERIC 0
+#define CPF_BATCH_AVX2 1
+#define CPF_BATCH_AVX512 2
+
+typedef struct {
+  int n;                 /* robots */
+  const double *paths;   /* [n][CPF_BATCH_NP][W] */
+  const double *gains;   /* [7][W]: k1, k2, k3, k4, eps0, a, b */
+  const double *leader;  /* [2][W]: v_L, v_L_dot */
+  const int *nbr_start;  /* [n + 1]: CSR rows of the union of the replicas' graphs */
+  const int *nbr;        /* [nnz]: 0-based neighbours j of robot i (i receives xi_j) */
+  const double *mask;    /* [nnz][W]: 1 where the replica has the edge, 0 where not */
+} cpf_batch_fleet;
+
+/* Whether this CPU runs the kernel (1) or not (0); the generic one always runs. */
+int cpf_batch_supported(int kernel);
+/* Lanes of a kernel (0 for an unknown one). */
+int cpf_batch_width(int kernel);
+/* steps RK4 steps of h; states [n][CPF_BATCH_NX][W] in and out; trajectory, if not NULL,
+ * [steps][n][CPF_BATCH_NX][W]. */
+int cpf_batch_run(int kernel, const cpf_batch_fleet *fleet, double h, long steps,
+                  double *states, double *trajectory);
+/* The closed-loop rate at count x W points: states [count][NX][W], paths [count][NP][W],
+ * gains [count][7][W], leader [count][2][W], lxi [count][W]; rates [count][NX][W]. */
+int cpf_batch_rhs(int kernel, long count, const double *states, const double *paths,
+                  const double *gains, const double *leader, const double *lxi,
+                  double *rates);
+
+#endif

@@ -1,0 +1,205 @@
+/*
+ * W replicas of one fleet advanced in lockstep through the coupled RK4 of
+ * cpf_fleet_step(): lane k of every value holds replica k, and the closed loop is
+ * the vector translation of CasADi's code in cpf_batch_gen.h. This file is compiled
+ * once per instruction set, with CPFV_ISA = 0 (generic: GCC vector extensions,
+ * libm per lane; any machine), 1 (AVX2, libmvec) or 2 (AVX-512, libmvec).
+ * Layout: structure of arrays, [robot][field][lane].
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cpf_batch.h"
+
+#if CPFV_ISA == 2
+#include <immintrin.h>
+#define CPFV_W 8
+typedef double cpfv __attribute__((vector_size(64)));
+typedef long long cpfm __attribute__((vector_size(64)));
+__m512d _ZGVeN8v_sin(__m512d x);
+__m512d _ZGVeN8v_cos(__m512d x);
+__m512d _ZGVeN8vv_atan2(__m512d y, __m512d x);
+__m512d _ZGVeN8vv_hypot(__m512d x, __m512d y);
+static inline cpfv cpfv_sin(cpfv x) { return (cpfv)_ZGVeN8v_sin((__m512d)x); }
+static inline cpfv cpfv_cos(cpfv x) { return (cpfv)_ZGVeN8v_cos((__m512d)x); }
+static inline cpfv cpfv_atan2(cpfv y, cpfv x) {
+  return (cpfv)_ZGVeN8vv_atan2((__m512d)y, (__m512d)x);
+}
+static inline cpfv cpfv_hypot(cpfv x, cpfv y) {
+  return (cpfv)_ZGVeN8vv_hypot((__m512d)x, (__m512d)y);
+}
+static inline cpfv cpfv_sqrt(cpfv x) { return (cpfv)_mm512_sqrt_pd((__m512d)x); }
+static inline cpfv cpfv_ceil(cpfv x) {
+  return (cpfv)_mm512_roundscale_pd((__m512d)x, _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC);
+}
+#define CPFV_RUN cpf_batch_run_avx512
+#define CPFV_RHS cpf_batch_rhs_avx512
+#elif CPFV_ISA == 1
+#include <immintrin.h>
+#define CPFV_W 4
+typedef double cpfv __attribute__((vector_size(32)));
+typedef long long cpfm __attribute__((vector_size(32)));
+__m256d _ZGVdN4v_sin(__m256d x);
+__m256d _ZGVdN4v_cos(__m256d x);
+__m256d _ZGVdN4vv_atan2(__m256d y, __m256d x);
+__m256d _ZGVdN4vv_hypot(__m256d x, __m256d y);
+static inline cpfv cpfv_sin(cpfv x) { return (cpfv)_ZGVdN4v_sin((__m256d)x); }
+static inline cpfv cpfv_cos(cpfv x) { return (cpfv)_ZGVdN4v_cos((__m256d)x); }
+static inline cpfv cpfv_atan2(cpfv y, cpfv x) {
+  return (cpfv)_ZGVdN4vv_atan2((__m256d)y, (__m256d)x);
+}
+static inline cpfv cpfv_hypot(cpfv x, cpfv y) {
+  return (cpfv)_ZGVdN4vv_hypot((__m256d)x, (__m256d)y);
+}
+static inline cpfv cpfv_sqrt(cpfv x) { return (cpfv)_mm256_sqrt_pd((__m256d)x); }
+static inline cpfv cpfv_ceil(cpfv x) {
+  return (cpfv)_mm256_round_pd((__m256d)x, _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC);
+}
+#define CPFV_RUN cpf_batch_run_avx2
+#define CPFV_RHS cpf_batch_rhs_avx2
+#else
+#define CPFV_W 4
+typedef double cpfv __attribute__((vector_size(32)));
+typedef long long cpfm __attribute__((vector_size(32)));
+static inline cpfv cpfv_sin(cpfv x) { int k; for (k = 0; k < CPFV_W; ++k) x[k] = sin(x[k]); return x; }
+static inline cpfv cpfv_cos(cpfv x) { int k; for (k = 0; k < CPFV_W; ++k) x[k] = cos(x[k]); return x; }
+static inline cpfv cpfv_sqrt(cpfv x) { int k; for (k = 0; k < CPFV_W; ++k) x[k] = sqrt(x[k]); return x; }
+static inline cpfv cpfv_ceil(cpfv x) { int k; for (k = 0; k < CPFV_W; ++k) x[k] = ceil(x[k]); return x; }
+static inline cpfv cpfv_atan2(cpfv y, cpfv x) {
+  int k;
+  for (k = 0; k < CPFV_W; ++k) y[k] = atan2(y[k], x[k]);
+  return y;
+}
+static inline cpfv cpfv_hypot(cpfv x, cpfv y) {
+  int k;
+  for (k = 0; k < CPFV_W; ++k) x[k] = hypot(x[k], y[k]);
+  return x;
+}
+#define CPFV_RUN cpf_batch_run_generic
+#define CPFV_RHS cpf_batch_rhs_generic
+#endif
+
+static inline cpfv cpfv_set(double x) {
+  cpfv v;
+  int k;
+  for (k = 0; k < CPFV_W; ++k) v[k] = x;
+  return v;
+}
+/* Lanes of 1.0 where the mask is set, 0.0 elsewhere (a C comparison's 1 or 0). */
+static inline cpfv cpfv_from_mask(cpfm m) { return (cpfv)(m & (cpfm)cpfv_set(1.0)); }
+static inline cpfv cpfv_lt(cpfv a, cpfv b) { return cpfv_from_mask(a < b); }
+static inline cpfv cpfv_le(cpfv a, cpfv b) { return cpfv_from_mask(a <= b); }
+static inline cpfv cpfv_gt(cpfv a, cpfv b) { return cpfv_from_mask(a > b); }
+static inline cpfv cpfv_ge(cpfv a, cpfv b) { return cpfv_from_mask(a >= b); }
+static inline cpfv cpfv_eq(cpfv a, cpfv b) { return cpfv_from_mask(a == b); }
+static inline cpfv cpfv_ne(cpfv a, cpfv b) { return cpfv_from_mask(a != b); }
+static inline cpfv cpfv_not(cpfv a) { return cpfv_from_mask(a == cpfv_set(0.0)); }
+static inline cpfv cpfv_and(cpfv a, cpfv b) {
+  return cpfv_from_mask((a != cpfv_set(0.0)) & (b != cpfv_set(0.0)));
+}
+static inline cpfv cpfv_or(cpfv a, cpfv b) {
+  return cpfv_from_mask((a != cpfv_set(0.0)) | (b != cpfv_set(0.0)));
+}
+/* c ? x : y, lane by lane; both sides are already computed, as in the scalar code. */
+static inline cpfv cpfv_select(cpfv c, cpfv x, cpfv y) {
+  const cpfm m = c != cpfv_set(0.0);
+  return (cpfv)((m & (cpfm)x) | (~m & (cpfm)y));
+}
+static inline cpfv cpfv_fabs(cpfv x) { return (cpfv)((cpfm)x & ~(cpfm)cpfv_set(-0.0)); }
+static inline cpfv cpfv_sq(cpfv x) { return x * x; }
+/* casadi_sign: x < 0 ? -1 : x > 0 ? 1 : x (0 and NaN pass through). */
+static inline cpfv cpfv_sign(cpfv x) {
+  return cpfv_select(cpfv_lt(x, cpfv_set(0.0)), cpfv_set(-1.0),
+                     cpfv_select(cpfv_gt(x, cpfv_set(0.0)), cpfv_set(1.0), x));
+}
+
+#include "cpf_batch_gen.h"
+
+static cpfv cpfv_load(const double *p) { cpfv v; memcpy(&v, p, sizeof v); return v; }
+static void cpfv_store(double *p, cpfv v) { memcpy(p, &v, sizeof v); }
+
+int CPFV_RUN(const cpf_batch_fleet *f, double h, long steps, double *states,
+             double *trajectory) {
+  const int n = f->n, W = CPFV_W;
+  const double half = h / 2, sixth = h / 6;
+  cpfv *x, *st, *acc, *pv, *xi, *mask, g[7], l[2], rate[CPF_BATCH_NX], lxi;
+  const cpfv *arg_xi[2], *arg[5];
+  cpfv *res[1];
+  long k;
+  int i, j, e, stage, nnz;
+  void *block = NULL;
+  if (!f || n < 1 || !states || steps < 0 || !f->nbr_start) return CPF_BATCH_EARG;
+  nnz = f->nbr_start[n];
+  if (posix_memalign(&block, 64, sizeof(cpfv) * ((size_t)n * (3 * CPF_BATCH_NX + CPF_BATCH_NP
+                                                              + 1) + (size_t)nnz + 1)) != 0) {
+    return CPF_BATCH_ENOMEM;
+  }
+  x = (cpfv *)block;
+  st = x + (size_t)n * CPF_BATCH_NX;
+  acc = st + (size_t)n * CPF_BATCH_NX;
+  pv = acc + (size_t)n * CPF_BATCH_NX;
+  xi = pv + (size_t)n * CPF_BATCH_NP;
+  mask = xi + n;
+  for (i = 0; i < n * CPF_BATCH_NX; ++i) x[i] = cpfv_load(states + (size_t)i * W);
+  for (i = 0; i < n * CPF_BATCH_NP; ++i) pv[i] = cpfv_load(f->paths + (size_t)i * W);
+  for (j = 0; j < 7; ++j) g[j] = cpfv_load(f->gains + (size_t)j * W);
+  for (j = 0; j < 2; ++j) l[j] = cpfv_load(f->leader + (size_t)j * W);
+  for (e = 0; e < nnz; ++e) mask[e] = cpfv_load(f->mask + (size_t)e * W);
+  arg[2] = g; arg[3] = l; arg[4] = &lxi; res[0] = rate;
+  for (k = 0; k < steps; ++k) {
+    memcpy(st, x, sizeof(cpfv) * (size_t)n * CPF_BATCH_NX);
+    for (stage = 0; stage < 4; ++stage) {
+      for (i = 0; i < n; ++i) {
+        cpfv *out[1];
+        out[0] = &xi[i];
+        arg_xi[0] = st + (size_t)i * CPF_BATCH_NX; arg_xi[1] = pv + (size_t)i * CPF_BATCH_NP;
+        cpfv_xi(arg_xi, out);
+      }
+      for (i = 0; i < n; ++i) {
+        cpfv *s = st + (size_t)i * CPF_BATCH_NX, *a = acc + (size_t)i * CPF_BATCH_NX;
+        const cpfv *y = x + (size_t)i * CPF_BATCH_NX;
+        lxi = cpfv_set(0.0);
+        for (e = f->nbr_start[i]; e < f->nbr_start[i + 1]; ++e) {
+          lxi = lxi + mask[e] * (xi[i] - xi[f->nbr[e]]);
+        }
+        arg[0] = s; arg[1] = pv + (size_t)i * CPF_BATCH_NP;
+        cpfv_rhs(arg, res);
+        for (j = 0; j < CPF_BATCH_NX; ++j) {
+          a[j] = (stage == 0) ? rate[j] : a[j] + ((stage == 3) ? 1.0 : 2.0) * rate[j];
+          if (stage < 3) s[j] = y[j] + ((stage < 2) ? half : h) * rate[j];
+        }
+      }
+    }
+    for (i = 0; i < n * CPF_BATCH_NX; ++i) x[i] = x[i] + sixth * acc[i];
+    if (trajectory) {
+      double *out = trajectory + (size_t)k * (size_t)n * CPF_BATCH_NX * W;
+      for (i = 0; i < n * CPF_BATCH_NX; ++i) cpfv_store(out + (size_t)i * W, x[i]);
+    }
+  }
+  for (i = 0; i < n * CPF_BATCH_NX; ++i) cpfv_store(states + (size_t)i * W, x[i]);
+  free(block);
+  return CPF_BATCH_OK;
+}
+
+int CPFV_RHS(long count, const double *states, const double *paths, const double *gains,
+             const double *leader, const double *lxi, double *rates) {
+  long c;
+  int j;
+  const int W = CPFV_W;
+  for (c = 0; c < count; ++c) {
+    cpfv s[CPF_BATCH_NX], p[CPF_BATCH_NP], g[7], l[2], q, rate[CPF_BATCH_NX];
+    const cpfv *arg[5];
+    cpfv *res[1];
+    for (j = 0; j < CPF_BATCH_NX; ++j) s[j] = cpfv_load(states + ((size_t)c * CPF_BATCH_NX + j) * W);
+    for (j = 0; j < CPF_BATCH_NP; ++j) p[j] = cpfv_load(paths + ((size_t)c * CPF_BATCH_NP + j) * W);
+    for (j = 0; j < 7; ++j) g[j] = cpfv_load(gains + ((size_t)c * 7 + j) * W);
+    for (j = 0; j < 2; ++j) l[j] = cpfv_load(leader + ((size_t)c * 2 + j) * W);
+    q = cpfv_load(lxi + (size_t)c * W);
+    arg[0] = s; arg[1] = p; arg[2] = g; arg[3] = l; arg[4] = &q; res[0] = rate;
+    cpfv_rhs(arg, res);
+    for (j = 0; j < CPF_BATCH_NX; ++j) cpfv_store(rates + ((size_t)c * CPF_BATCH_NX + j) * W, rate[j]);
+  }
+  return CPF_BATCH_OK;
+}

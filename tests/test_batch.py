@@ -1,0 +1,277 @@
+"""Batched fleet kernels: the vector translation, agreement with the scalar C, lanes, traps.
+
+The generic kernel runs the scalar code's arithmetic in vector lanes and must match
+``cpf_fleet_run`` bit for bit; the AVX2 and AVX-512 kernels use libmvec's sin, cos and
+atan2 and must stay within 1e-12 relative. A kernel this CPU lacks is skipped with
+its reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from cpfkit.codegen.batch import KERNELS, WIDTHS, batch_sources, load_batch_library
+from cpfkit.codegen.package import library_sources
+from cpfkit.codegen.vector import VectorCodegenError, vector_function, worker_body
+from cpfkit.simulation.c_backend import fleet_library
+from cpfkit.simulation.scenario import default_scenario, load_scenario
+from cpfkit.symbolic.control_law import SmoothSigmaLaw
+from cpfkit.symbolic.path_family import CurveFamily
+
+STEPS = 1500
+
+
+@pytest.fixture(scope="module")
+def batch(build_cache):
+    return load_batch_library(cache=str(build_cache))
+
+
+def _kernel(batch, kernel):
+    if not batch.supported(kernel):
+        pytest.skip(f"this CPU does not run the {kernel} kernel")
+    return kernel
+
+
+def _replicas(count: int, seed: int = 0, scenario=None):
+    scenario = scenario or default_scenario()
+    fleet = scenario.fleet_data()
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        initial = np.array(fleet.initial, dtype=float)
+        initial[:, :2] += rng.normal(scale=1.5, size=(fleet.n, 2))
+        initial[:, 2] += rng.uniform(-np.pi, np.pi, size=fleet.n)
+        initial[:, 3] = rng.uniform(0.05, 0.6, size=fleet.n)
+        out.append(dataclasses.replace(fleet, initial=initial))
+    return scenario, out
+
+
+def _scalar(scenario, fleets, steps, build_cache):
+    library = fleet_library(scenario.law, scenario.fleet_data().family, build_cache)
+    finals = []
+    for fleet in fleets:
+        session = library.session(fleet)
+        out = np.empty((steps, fleet.n, 7))
+        session.run(np.array(fleet.initial, dtype=float), steps, out)
+        finals.append(out[-1])
+    return np.array(finals)
+
+
+# ------------------------------------------------------------------ the translation
+def test_every_function_of_the_default_law_translates():
+    code = library_sources().files["cpf_gen.c"]
+    for name in ("cpf_gen_rhs", "cpf_gen_xi", "cpf_gen_controller", "cpf_gen_lyapunov"):
+        text = vector_function(worker_body(code, name), "v")
+        assert "casadi_" not in text.replace("casadi_real", "")  # no scalar call is left
+        assert "sin(" not in text.replace("cpfv_sin(", "")
+
+
+@pytest.mark.parametrize("line", ["a0=tan(a1);", "a0=casadi_f5(arg, res, iw, w, 0);",
+                                  "for (i=0; i<3; ++i) a0+=a1;", "a0=fmin(a1,a2);"])
+def test_the_generator_refuses_what_it_cannot_map(line):
+    with pytest.raises(VectorCodegenError, match="has no vector form"):
+        vector_function(["casadi_real a0, a1, a2;", line], "demo")
+
+
+def test_a_curve_familys_code_is_refused_by_name():
+    scenario = load_scenario("examples/figure_eight.toml")
+    family = scenario.family
+    assert isinstance(family, CurveFamily)
+    with pytest.raises(VectorCodegenError, match=r"cpfv_rhs, statement .* has no vector form"):
+        batch_sources(scenario.law, family)
+
+
+# ------------------------------------------------------------------ agreement
+def test_the_generic_kernel_is_the_scalar_code_bit_for_bit(batch, build_cache):
+    scenario, fleets = _replicas(8)
+    reference = _scalar(scenario, fleets, STEPS, build_cache)
+    got = np.concatenate([batch.run("generic", fleets[k:k + 4], STEPS)[0] for k in (0, 4)])
+    assert np.array_equal(got, reference)
+
+
+@pytest.mark.parametrize("kernel", ["avx2", "avx512"])
+def test_the_vector_kernels_agree_with_the_scalar_code(batch, kernel, build_cache):
+    kernel = _kernel(batch, kernel)
+    scenario, fleets = _replicas(8, seed=1)
+    reference = _scalar(scenario, fleets, STEPS, build_cache)
+    width = WIDTHS[kernel]
+    got = np.concatenate([batch.run(kernel, fleets[k:k + width], STEPS)[0]
+                          for k in range(0, 8, width)])
+    relative = np.abs(got - reference) / np.maximum(np.abs(reference), 1.0)
+    assert np.all(np.isfinite(got)) and relative.max() < 1e-12
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_a_lane_never_changes_a_replicas_numbers(batch, kernel):
+    kernel = _kernel(batch, kernel)
+    width = WIDTHS[kernel]
+    _scenario, fleets = _replicas(width, seed=2)
+    forward = batch.run(kernel, fleets, 300)[0]
+    backward = batch.run(kernel, fleets[::-1], 300)[0][::-1]
+    alone = np.concatenate([batch.run(kernel, [f], 300)[0] for f in fleets[:2]])  # padded
+    assert np.array_equal(forward, backward)
+    assert np.array_equal(forward[:2], alone)
+
+
+def test_each_lane_runs_its_own_graph(batch, build_cache):
+    scenario, fleets = _replicas(4, seed=3)
+    dropped = dataclasses.replace(scenario, graph=scenario.graph.without_edge(0))
+    fleets[1] = dataclasses.replace(dropped.fleet_data(), initial=fleets[1].initial)
+    reference = np.concatenate([_scalar(scenario, [fleets[0]], 400, build_cache),
+                                _scalar(dropped, [fleets[1]], 400, build_cache)])
+    assert np.array_equal(batch.run("generic", fleets[:2], 400)[0], reference)
+
+
+def test_the_smooth_sigma_has_its_own_vector_code(build_cache):
+    law = SmoothSigmaLaw(0.05)
+    scenario = default_scenario().with_law("smooth", 0.05)
+    smooth = load_batch_library(law, cache=str(build_cache))
+    _s, fleets = _replicas(4, seed=4, scenario=scenario)
+    reference = _scalar(scenario, fleets, 400, build_cache)
+    assert np.array_equal(smooth.run("generic", fleets, 400)[0], reference)
+
+
+def test_the_trajectory_is_every_step(batch):
+    _scenario, fleets = _replicas(2, seed=5)
+    final, trajectory = batch.run("generic", fleets, 50, trajectory=True)
+    assert trajectory.shape == (50, 2, 3, 7)
+    assert np.array_equal(trajectory[-1], final)
+    assert np.array_equal(batch.run("generic", fleets, 20)[0], trajectory[19])
+
+
+# ------------------------------------------------------------------ floating-point traps
+TRAPS = textwrap.dedent("""
+    import ctypes, sys
+    import numpy as np
+    from cpfkit.codegen.batch import load_batch_library, WIDTHS
+    kernel, cache = sys.argv[1], sys.argv[2]
+    lib = load_batch_library(cache=cache)
+    rng = np.random.default_rng(7)
+    m = 100_000
+    # valid states on lines y = 0 (heading 0) and on circles, and the known edges
+    states = np.zeros((m, 7))
+    states[:, 0] = rng.uniform(-50, 50, m)
+    states[:, 1] = rng.uniform(-20, 20, m)
+    states[:, 2] = rng.uniform(-np.pi, np.pi, m)
+    states[:, 3] = rng.choice([-1, 1], m) * rng.uniform(1e-3, 3, m)
+    states[:, 4] = rng.uniform(-2, 2, m)
+    states[:, 5] = rng.uniform(-50, 50, m)
+    states[:, 6] = states[:, 5]
+    paths = np.zeros((m, 5)); paths[:, 4] = 1.0
+    circle = rng.random(m) < 0.5
+    radius = rng.uniform(0.5, 10, m)
+    paths[circle, 3] = rng.choice([-1, 1], circle.sum()) / radius[circle]
+    paths[circle, 4] = radius[circle]
+    edge = np.arange(m) % 10
+    states[edge == 0, 1] = 0.0                      # y_e = 0
+    states[edge == 1, 1] = rng.choice([-1, 1], (edge == 1).sum()) * 1e12   # huge |y_e|
+    states[edge == 2, 2] = np.pi                    # psi_e = pi
+    states[edge == 3, 2] = -np.pi + 1e-15
+    for e in (0, 1, 2, 3):
+        states[edge == e, 5] = states[edge == e, 0]  # x_e = 0 on the line
+        paths[edge == e] = [0, 0, 0, 0, 1]
+    gains = np.tile([1.0, 0.8, 1.0, 2.0, 0.5, 2.0, 1.0], (m, 1))
+    leader = np.tile([0.1, 0.0], (m, 1))
+    lxi = rng.uniform(-1, 1, (m, 1))
+    # psi_e = sigma(y_e): the removable singularity of Delta
+    from cpfkit.symbolic.functions import law_function
+    ye = rng.uniform(-3, 3, 2000)
+    sigma = np.asarray(law_function()(y_e=ye, x_e=0, psi_e=0, v=0.5, r=0, s=0, F=0, c_c=0,
+                       k1=1, k2=0.8, k3=1, k4=2, eps0=0.5)["sigma"]).ravel()
+    rows = slice(m - 2000, m)
+    states[rows] = 0.0
+    states[rows, 1] = ye; states[rows, 2] = sigma; states[rows, 3] = 0.5
+    paths[rows] = [0, 0, 0, 0, 1]
+    libm = ctypes.CDLL("libm.so.6")
+    traps = 0x01 | 0x04 | 0x08  # FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW (x86-64)
+    width = WIDTHS[kernel]
+    count = m // width
+    def packed(a):
+        return np.ascontiguousarray(a.reshape(count, width, -1).transpose(0, 2, 1))
+    s, p, g, le, q = (packed(a) for a in (states, paths, gains, leader, lxi))
+    out = np.empty((count, 7, width))
+    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    libm.feenableexcept(traps)
+    rc = lib.lib.cpf_batch_rhs(("generic", "avx2", "avx512").index(kernel), count, ptr(s),
+                               ptr(p), ptr(g), ptr(le), ptr(q), ptr(out))
+    libm.fedisableexcept(traps)
+    assert rc == 0, rc
+    assert np.all(np.isfinite(out)), "non-finite output"
+    print("no trap", out.size)
+""")
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_no_floating_point_trap_on_random_states_and_edges(batch, kernel, build_cache):
+    kernel = _kernel(batch, kernel)
+    run = subprocess.run([sys.executable, "-c", TRAPS, kernel, str(build_cache)],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
+    assert run.stdout.startswith("no trap")
+
+
+SANITIZED = textwrap.dedent("""
+    import ctypes, sys
+    import numpy as np
+    lib = ctypes.CDLL(sys.argv[1])
+    data = np.load(sys.argv[2])
+    class Fleet(ctypes.Structure):
+        _fields_ = [("n", ctypes.c_int), ("paths", ctypes.POINTER(ctypes.c_double)),
+                    ("gains", ctypes.POINTER(ctypes.c_double)),
+                    ("leader", ctypes.POINTER(ctypes.c_double)),
+                    ("nbr_start", ctypes.POINTER(ctypes.c_int)),
+                    ("nbr", ctypes.POINTER(ctypes.c_int)),
+                    ("mask", ctypes.POINTER(ctypes.c_double))]
+    d = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    i = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_int))
+    lib.cpf_batch_run.argtypes = [ctypes.c_int, ctypes.POINTER(Fleet), ctypes.c_double,
+                                  ctypes.c_long, ctypes.POINTER(ctypes.c_double),
+                                  ctypes.POINTER(ctypes.c_double)]
+    for kernel, width in ((0, 4), (1, 4), (2, 8)):
+        if not lib.cpf_batch_supported(kernel):
+            continue
+        arrays = {k: np.ascontiguousarray(np.repeat(data[k][..., :1], width, axis=-1))
+                  for k in ("paths", "gains", "leader", "mask", "states")}
+        start = np.ascontiguousarray(data["start"], dtype=np.intc)
+        nbr = np.ascontiguousarray(data["nbr"], dtype=np.intc)
+        fleet = Fleet(int(data["n"]), d(arrays["paths"]), d(arrays["gains"]),
+                      d(arrays["leader"]), i(start), i(nbr), d(arrays["mask"]))
+        traj = np.empty((50,) + arrays["states"].shape)
+        rc = lib.cpf_batch_run(kernel, ctypes.byref(fleet), 0.01, 50, d(arrays["states"]),
+                               d(traj))
+        assert rc == 0 and np.all(np.isfinite(traj))
+    print("clean")
+""")
+
+
+def test_the_kernels_are_clean_under_asan_and_ubsan(tmp_path):
+    import os
+
+    from cpfkit.codegen.batch import build_batch_library
+
+    libs = [subprocess.run(["gcc", f"-print-file-name={name}"], capture_output=True,
+                           text=True).stdout.strip() for name in ("libasan.so", "libubsan.so")]
+    if not all(os.path.isabs(p) and os.path.exists(p) for p in libs):
+        pytest.skip("gcc has no ASan/UBSan runtime here")
+    path = build_batch_library(cache=tmp_path / "cache",
+                               extra_flags=("-fsanitize=address,undefined",
+                                            "-fno-sanitize-recover=all", "-g"))
+    fleet = default_scenario().fleet_data()
+    start, index = fleet.csr()
+    np.savez(tmp_path / "fleet.npz", n=fleet.n,
+             paths=np.asarray(fleet.paths, dtype=float)[..., None],
+             gains=np.asarray(fleet.gains, dtype=float)[..., None],
+             leader=np.asarray(fleet.leader, dtype=float)[..., None],
+             mask=np.ones((len(index), 1)), states=np.asarray(fleet.initial, dtype=float)[
+                 ..., None], start=np.asarray(start), nbr=np.asarray(index))
+    env = {**os.environ, "LD_PRELOAD": " ".join(libs), "ASAN_OPTIONS": "detect_leaks=0"}
+    run = subprocess.run([sys.executable, "-c", SANITIZED, str(path), str(tmp_path / "fleet.npz")],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert run.stdout.strip() == "clean"
