@@ -4,6 +4,7 @@ Run from the repository root::
 
     python benchmarks/bench_batch.py          # ~30 s
     python benchmarks/bench_batch.py --json   # the same figures as JSON
+    CPFKIT_BENCH_CAMPAIGN=10000 python benchmarks/bench_batch.py   # + a 10,000-run campaign
 
 For fleets of n = 3 and n = 100 robots on circles (a directed ring), robot-steps per
 second on one core of:
@@ -14,11 +15,18 @@ second on one core of:
 
 each over the same number of RK4 steps of the same fleet, median of the repeats. A
 kernel this CPU lacks is left out. Ratios are against ``scalar``.
+
+With ``CPFKIT_BENCH_CAMPAIGN=RUNS`` it also times the default campaign end to end
+(``run_campaign`` on a LocalCluster of one worker per core, startup included), once
+with the scalar kernel and once with the widest batched one, and checks that their
+outcomes are the same.
 """
 
 from __future__ import annotations
 
+import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -60,21 +68,53 @@ def _rates(batch, n: int, repeat: int) -> dict:
             "ratio": {k: v / rates["scalar"] for k, v in rates.items()}}
 
 
+def _campaign(runs: int) -> dict:
+    """The default campaign end to end, scalar against the widest batched kernel."""
+    from cpfkit.simulation.campaign import kernel_of, run_campaign
+    from cpfkit.simulation.scenario import default_scenario
+
+    scenario = default_scenario()
+    out = {}
+    records = {}
+    for kernel in ("scalar", kernel_of(scenario, "auto")):
+        start = time.perf_counter()
+        result = run_campaign(scenario, runs, 1, kernel=kernel)
+        out[kernel] = {"seconds": time.perf_counter() - start,
+                       "runs_per_s": runs / result.wall_time, "workers": result.workers}
+        records[kernel] = [(r.outcome, r.converged, r.crossings) for r in result.records]
+    best = next(k for k in out if k != "scalar")
+    out["speedup"] = out["scalar"]["seconds"] / out[best]["seconds"]
+    out["same_outcomes"] = records["scalar"] == records[best]
+    return out
+
+
 def bench(work: Path, repeat: int) -> dict:
     del work
-    out = {}
+    out: dict = {}
     batch = load_batch_library()
     for n in (3, 100):
         out[f"n={n}"] = _rates(batch, n, repeat)
+    runs = int(os.environ.get("CPFKIT_BENCH_CAMPAIGN", "0"))
+    if runs > 0:
+        out["campaign"] = {"runs": runs, **_campaign(runs)}
     return out
 
 
 def report(result: dict) -> str:
     lines = ["   fleet   kernel   M robot-steps/s per core   vs scalar"]
+    campaign = result.pop("campaign", None)
     for fleet, data in result.items():
         for kernel, rate in data["robot_steps_per_s"].items():
             lines.append(f"{fleet:>8} {kernel:>8} {rate / 1e6:>20.2f} "
                          f"{data['ratio'][kernel]:>14.2f}x")
+    if campaign:
+        lines.append(f"default campaign, {campaign['runs']} runs, end to end:")
+        for kernel, data in campaign.items():
+            if isinstance(data, dict):
+                lines.append(f"  {kernel:>8}: {data['seconds']:7.1f} s, {data['runs_per_s']:7.1f} "
+                             f"runs/s on {data['workers']} workers")
+        lines.append(f"  speedup {campaign['speedup']:.2f}x; same outcomes: "
+                     f"{campaign['same_outcomes']}")
     return "\n".join(lines)
 
 

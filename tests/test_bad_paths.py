@@ -374,6 +374,13 @@ def test_a_signal_cleans_up_and_exits_with_its_code(tmp_path, build_cache, comma
             "montecarlo": ["montecarlo", "--runs", "100000", "--seed", "0", "--workers", "2",
                            "--out", str(out)]}[command]
     env = {**os.environ, "CPFKIT_CACHE_DIR": str(build_cache), "TMPDIR": str(tmpdir)}
+    if command == "montecarlo":  # built here: a compiler's processes must not pass for workers
+        from cpfkit.codegen.batch import build_batch_library
+        from cpfkit.simulation.c_backend import fleet_library
+        from cpfkit.simulation.scenario import default_scenario
+
+        fleet_library(default_scenario().law, cache=build_cache)
+        build_batch_library(cache=build_cache)
     process = subprocess.Popen([sys.executable, "-m", "cpfkit", *argv], env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

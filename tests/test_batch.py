@@ -12,6 +12,7 @@ import dataclasses
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +26,8 @@ from cpfkit.symbolic.control_law import SmoothSigmaLaw
 from cpfkit.symbolic.path_family import CurveFamily
 
 STEPS = 1500
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +83,7 @@ def test_the_generator_refuses_what_it_cannot_map(line):
 
 
 def test_a_curve_familys_code_is_refused_by_name():
-    scenario = load_scenario("examples/figure_eight.toml")
+    scenario = load_scenario(EXAMPLES / "figure_eight.toml")
     family = scenario.family
     assert isinstance(family, CurveFamily)
     with pytest.raises(VectorCodegenError, match=r"cpfv_rhs, statement .* has no vector form"):
@@ -275,3 +278,23 @@ def test_the_kernels_are_clean_under_asan_and_ubsan(tmp_path):
                          capture_output=True, text=True, env=env, timeout=300)
     assert run.returncode == 0, run.stderr[-3000:]
     assert run.stdout.strip() == "clean"
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_the_outputs_are_those_of_the_scalar_code(batch, kernel, build_cache):
+    kernel = _kernel(batch, kernel)
+    width = WIDTHS[kernel]
+    scenario, fleets = _replicas(width, seed=6)
+    _final, trajectory = batch.run(kernel, fleets, 200, trajectory=True)
+    samples = np.moveaxis(trajectory, 1, 0)  # (lanes, count, n, NX)
+    control, diagnostics, lyapunov = batch.outputs(kernel, fleets, samples)
+    library = fleet_library(scenario.law, scenario.fleet_data().family, build_cache)
+    for lane, fleet in enumerate(fleets):
+        session = library.session(fleet)
+        u, d = session.outputs(np.ascontiguousarray(samples[lane]))
+        v = session.lyapunov(np.ascontiguousarray(samples[lane]))
+        for got, want in ((control[lane], u), (diagnostics[lane], d), (lyapunov[lane], v)):
+            if kernel == "generic":
+                assert np.array_equal(got, want)
+            else:
+                assert np.max(np.abs(got - want) / np.maximum(np.abs(want), 1.0)) < 1e-12

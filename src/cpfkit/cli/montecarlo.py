@@ -17,6 +17,9 @@ __all__ = ["MAX_RUNS", "register", "run"]
 
 #: Most --runs (:data:`cpfkit.limits.MAX_RUNS`; a copy, so that the parser imports nothing).
 MAX_RUNS = 1_000_000
+#: ``--kernel`` choices: a copy of :data:`cpfkit.simulation.campaign.KERNEL_CHOICES` (a test
+#: ties them), so that building the parser imports no numeric library.
+KERNEL_CHOICES = ("scalar", "generic", "avx2", "avx512", "auto")
 
 DESCRIPTION = """\
 Run N random starts of a scenario (default: the built-in Section IV one) and
@@ -67,6 +70,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     options.add_format(p)
     p.add_argument("--replay", type=int, metavar="RUN",
                    help="re-run run RUN of the campaign alone and write its trajectory")
+    p.add_argument("--kernel", choices=KERNEL_CHOICES, default="auto",
+                   help="what integrates the runs: the scalar C one run at a time, or a "
+                        "batched kernel W runs at a time (generic W = 4, avx2 W = 4, "
+                        "avx512 W = 8); auto (default) is the widest this CPU runs, scalar "
+                        "for curve paths. Outcomes are the same whatever the kernel, and "
+                        "--replay reproduces a run's numbers with the campaign's kernel")
     options.add_law(p)
     p.set_defaults(run=run)
 
@@ -120,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
           file=sys.stderr)
     result, summary = montecarlo(scenario, args.runs, seed, args.out, force=args.force,
                                  workers=args.workers, scheduler=args.scheduler,
-                                 progress=_progress)
+                                 progress=_progress, kernel=args.kernel)
     if args.format == "json":
         print(json.dumps(summary, indent=2, sort_keys=True, allow_nan=False))
     else:
@@ -132,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
 def _replay(args: argparse.Namespace, scenario: object, seed: int) -> int:
     from cpfkit.reports.montecarlo import replay
 
-    done = replay(scenario, seed, args.replay, args.out, force=args.force)  # type: ignore[arg-type]
+    done = replay(scenario, seed, args.replay, args.out, force=args.force,  # type: ignore[arg-type]
+                  kernel=args.kernel)
     if args.format == "json":
         print(json.dumps(done.summary, indent=2, sort_keys=True, allow_nan=False))
     else:

@@ -169,7 +169,8 @@ def campaign_summary(result: CampaignResult) -> dict[str, Any]:
         "peak_F": _percentiles([r.peak_F for r in records]),
         "peak_N": _percentiles([r.peak_N for r in records]),
         "worst_runs": [_record(r) for r in result.worst(WORST_LISTED)],
-        "timing": {"engine": result.engine, "scheduler": result.scheduler,
+        "timing": {"engine": result.engine, "kernel": result.kernel,
+                   "scheduler": result.scheduler,
                    "workers": result.workers, "batch_size": result.batch_size,
                    "wall_time_s": result.wall_time, "startup_time_s": result.startup_time,
                    "run_seconds_total": cpu,
@@ -197,7 +198,8 @@ def format_campaign(summary: dict[str, Any]) -> str:
              f"tolerance {c['tolerance']:g}, hold {c['hold_s']:g} s"
              + (", early stop" if c["early_stop"] else ""),
              f"{t['workers']} worker(s) ({t['engine']}"
-             + (f", {t['scheduler']}" if t["scheduler"] else "") + f"): {t['wall_time_s']:.1f} s"
+             + (f", {t['scheduler']}" if t["scheduler"] else "") + f", {t['kernel']} kernel): "
+             f"{t['wall_time_s']:.1f} s"
              f" ({t['runs_per_second'] or 0:.1f} runs/s), startup {t['startup_time_s']:.1f} s",
              "outcomes:"]
     for name, count in summary["counts"].items():

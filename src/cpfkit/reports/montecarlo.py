@@ -62,8 +62,8 @@ def _same(a: RunRecord, b: RunRecord) -> bool:
 
 def montecarlo(scenario: Scenario, runs: int, seed: int, out: str | Path, *,
                force: bool = False, workers: int | None = None, scheduler: str | None = None,
-               progress: Progress | None = None, figure_format: str = "png"
-               ) -> tuple[CampaignResult, dict[str, Any]]:
+               progress: Progress | None = None, figure_format: str = "png",
+               kernel: str = "scalar") -> tuple[CampaignResult, dict[str, Any]]:
     """Run the campaign and write its files into ``out`` (see the module).
 
     Raises
@@ -75,10 +75,10 @@ def montecarlo(scenario: Scenario, runs: int, seed: int, out: str | Path, *,
     """
     with atomic_directory(out, force=force) as tmp:
         result = run_campaign(scenario, runs, seed, workers=workers, scheduler=scheduler,
-                              progress=progress)
+                              progress=progress, kernel=kernel)
         summary = write_campaign(result, tmp)
         worst = result.worst(1)[0]
-        _draw, record, simulation = replay_run(scenario, seed, worst.run)
+        _draw, record, simulation = replay_run(scenario, seed, worst.run, kernel=result.kernel)
         if not _same(record, worst):
             raise CampaignError(f"the replay of run {worst.run} differs from the campaign's "
                                 f"record: {record} != {worst}")
@@ -88,10 +88,11 @@ def montecarlo(scenario: Scenario, runs: int, seed: int, out: str | Path, *,
 
 
 def replay(scenario: Scenario, seed: int, run: int, out: str | Path, *, force: bool = False,
-           figure_format: str = "png") -> Replay:
-    """Run ``run`` of the campaign with ``seed`` alone and write it into ``out``."""
+           figure_format: str = "png", kernel: str = "scalar") -> Replay:
+    """Run ``run`` of the campaign with ``seed`` alone (with ``kernel``) and write it into
+    ``out``."""
     with atomic_directory(out, force=force) as tmp:
-        draw, record, simulation = replay_run(scenario, seed, run)
+        draw, record, simulation = replay_run(scenario, seed, run, kernel=kernel)
         table = runs_table(scenario, [(draw, record)])
         (tmp / "runs.csv").write_text(table, encoding="utf-8")
         write_trajectory_csv(simulation, tmp / "trajectory.csv")

@@ -41,8 +41,9 @@ from cpfkit.simulation.scenario import Scenario
 from cpfkit.symbolic.control_law import PathFollowingLaw
 from cpfkit.symbolic.path_family import PathFamily
 
-__all__ = ["ENGINES", "CampaignError", "CampaignResult", "batch_ids", "check_address",
-           "replay_run", "run_batch", "run_campaign", "worst_order"]
+__all__ = ["ENGINES", "KERNEL_CHOICES", "CampaignError", "CampaignResult", "batch_ids",
+           "check_address", "kernel_of", "replay_run", "run_batch", "run_campaign",
+           "worst_order"]
 
 ENGINES = ("dask", "loop")
 #: Seconds to wait for an external scheduler to answer.
@@ -71,6 +72,9 @@ _DASK_CONFIG = {"distributed.worker.profile.enabled": False,
 
 #: Loggers silenced while a stopped campaign closes its cluster.
 _QUIET_LOGGERS = ("distributed", "asyncio", "tornado")
+
+#: ``--kernel`` choices: the scalar C, a batched kernel, or the widest this CPU runs.
+KERNEL_CHOICES = ("scalar", "generic", "avx2", "avx512", "auto")
 
 Progress = Callable[[int, int, int], None]
 """``progress(runs_done, runs_total, failures_so_far)``, called as batches finish."""
@@ -104,6 +108,8 @@ class CampaignResult:
     scheduler : str
         The scheduler's address, ``"local"`` for a LocalCluster, ``""`` for the loop.
     batch_size : int
+    kernel : str
+        What integrated the runs: ``"scalar"``, ``"generic"``, ``"avx2"`` or ``"avx512"``.
     """
 
     scenario: Scenario
@@ -116,6 +122,7 @@ class CampaignResult:
     engine: str
     scheduler: str
     batch_size: int
+    kernel: str = "scalar"
 
     @property
     def runs(self) -> int:
@@ -192,15 +199,65 @@ def _warm(law: PathFollowingLaw, family: PathFamily, cache: str | None) -> str:
     return str(_library(law, family, cache).path)
 
 
-def run_batch(scenario: Scenario, seed: int, ids: Sequence[int], cache: str | None = None
-              ) -> list[tuple[RunDraw, RunRecord]]:
-    """Draw and check the runs ``ids`` (what one Dask task does)."""
+def kernel_of(scenario: Scenario, kernel: str, cache: str | None = None) -> str:
+    """The kernel that runs ``scenario``'s campaign: ``kernel``, with ``auto`` resolved.
+
+    ``auto`` is the widest batched kernel this CPU runs (:meth:`BatchLibrary.best`), or
+    ``scalar`` when the fleet's code has no vector form (a curve family).
+
+    Raises
+    ------
+    CampaignError
+        For an unknown kernel, one this CPU lacks, or a batched one for a fleet whose
+        code has no vector form.
+    """
+    if kernel not in KERNEL_CHOICES:
+        raise CampaignError(f"--kernel must be one of {', '.join(KERNEL_CHOICES)}, "
+                            f"got {kernel!r}")
+    if kernel == "scalar":
+        return kernel
+    from cpfkit.codegen.batch import load_batch_library
+    from cpfkit.codegen.vector import VectorCodegenError
+
+    try:
+        batch = load_batch_library(scenario.law, scenario.family, cache)
+    except VectorCodegenError as exc:
+        if kernel == "auto":
+            return "scalar"
+        raise CampaignError(f"--kernel {kernel}: this fleet's code has no vector form "
+                            f"({exc}); use --kernel scalar") from None
+    if kernel == "auto":
+        return batch.best()
+    if not batch.supported(kernel):
+        raise CampaignError(f"--kernel {kernel} is not supported by this CPU (it runs "
+                            f"{', '.join(('scalar', *batch.kernels()))})")
+    return kernel
+
+
+def run_batch(scenario: Scenario, seed: int, ids: Sequence[int], cache: str | None = None,
+              kernel: str = "scalar") -> list[tuple[RunDraw, RunRecord]]:
+    """Draw and check the runs ``ids`` (what one Dask task does) with ``kernel``.
+
+    ``kernel`` is ``"scalar"`` (one run at a time, ``check_run``) or a batched kernel
+    (``"generic"``, ``"avx2"``, ``"avx512"``: W runs at a time, ``check_batch``). A run's
+    draw depends on (seed, id) alone, and its lane never changes its numbers.
+    """
     library = _library(scenario.law, scenario.family, cache)
-    out = []
-    for k in ids:
-        draw = draw_run(scenario, seed, k)
-        record, _ = check_run(run_scenario(scenario, draw), library, k)
-        out.append((draw, record))
+    draws = [draw_run(scenario, seed, k) for k in ids]
+    if kernel == "scalar":
+        return [(draw, check_run(run_scenario(scenario, draw), library, k)[0])
+                for draw, k in zip(draws, ids, strict=True)]
+    from cpfkit.codegen.batch import WIDTHS, load_batch_library
+    from cpfkit.simulation.batch_check import check_batch
+
+    batch = load_batch_library(scenario.law, scenario.family, cache)
+    width = WIDTHS[kernel]
+    out: list[tuple[RunDraw, RunRecord]] = []
+    for lo in range(0, len(draws), width):
+        group = draws[lo:lo + width]
+        checked = check_batch([run_scenario(scenario, d) for d in group],
+                              [d.run for d in group], batch, kernel, library)
+        out.extend((d, record) for d, (record, _) in zip(group, checked, strict=True))
     return out
 
 
@@ -214,7 +271,7 @@ def check_address(address: str) -> str:
 def run_campaign(scenario: Scenario, runs: int, seed: int, *, workers: int | None = None,
                  scheduler: str | None = None, engine: str = "dask",
                  batch_size: int | None = None, progress: Progress | None = None,
-                 cache: str | Path | None = None) -> CampaignResult:
+                 cache: str | Path | None = None, kernel: str = "scalar") -> CampaignResult:
     """Run a campaign of ``runs`` random starts of ``scenario`` (see the module).
 
     Parameters
@@ -238,6 +295,8 @@ def run_campaign(scenario: Scenario, runs: int, seed: int, *, workers: int | Non
     cache : path, optional
         Build cache of the C library (default: each worker's own,
         :func:`~cpfkit.codegen.build.cache_dir`).
+    kernel : {"scalar", "generic", "avx2", "avx512", "auto"}
+        What integrates the runs (see :func:`kernel_of`); the result names the one used.
 
     Raises
     ------
@@ -251,26 +310,27 @@ def run_campaign(scenario: Scenario, runs: int, seed: int, *, workers: int | Non
     started = time.perf_counter()
     # Build here once: the local workers find the library in the cache.
     _library(scenario.law, scenario.family, cache_arg)
+    kernel = kernel_of(scenario, kernel, cache_arg)
     if engine == "loop":
         size = batch_size or max(1, min(MAX_BATCH, runs))
         t0 = time.perf_counter()
         pairs: list[tuple[RunDraw, RunRecord]] = []
         failures = 0
         for ids in batch_ids(runs, size):
-            batch = run_batch(scenario, seed, ids, cache_arg)
+            batch = run_batch(scenario, seed, ids, cache_arg, kernel)
             pairs.extend(batch)
             failures += sum(r.outcome in FAILURES for _, r in batch)
             if progress is not None:
                 progress(len(pairs), runs, failures)
         return _result(scenario, seed, pairs, time.perf_counter() - t0, t0 - started, 1,
-                       "loop", "", size)
+                       "loop", "", size, kernel)
     return _run_dask(scenario, runs, seed, workers, scheduler, batch_size, progress, cache_arg,
-                     started)
+                     started, kernel)
 
 
 def _run_dask(scenario: Scenario, runs: int, seed: int, workers: int | None,
               scheduler: str | None, batch_size: int | None, progress: Progress | None,
-              cache: str | None, started: float) -> CampaignResult:
+              cache: str | None, started: float, kernel: str) -> CampaignResult:
     import dask.config
     import distributed  # noqa: F401 - registers its defaults before they are overridden
 
@@ -290,7 +350,7 @@ def _run_dask(scenario: Scenario, runs: int, seed: int, workers: int | None,
             # every worker imports cpfkit and loads the library before the clock starts
             client.run(_warm, scenario.law, scenario.family, cache)
             t0 = time.perf_counter()
-            pairs = _gather(client, base, runs, seed, size, cache, progress)
+            pairs = _gather(client, base, runs, seed, size, cache, progress, kernel)
             wall = time.perf_counter() - t0
         except BaseException:
             # Stopped (an error, SIGINT, SIGTERM): the cluster is closed mid-flight, and what
@@ -301,7 +361,7 @@ def _run_dask(scenario: Scenario, runs: int, seed: int, workers: int | None,
                 logging.getLogger(name).setLevel(logging.CRITICAL + 1)
             raise
     return _result(scenario, seed, pairs, wall, t0 - started, count, "dask",
-                   scheduler or "local", size)
+                   scheduler or "local", size, kernel)
 
 
 def _client(stack: ExitStack, workers: int | None, scheduler: str | None) -> Any:
@@ -353,11 +413,11 @@ def _signals_deferred() -> Iterator[None]:
 
 
 def _gather(client: Any, base: Any, runs: int, seed: int, size: int, cache: str | None,
-            progress: Progress | None) -> list[tuple[RunDraw, RunRecord]]:
+            progress: Progress | None, kernel: str) -> list[tuple[RunDraw, RunRecord]]:
     """Submit every batch and collect the results as they come."""
     from distributed import as_completed
 
-    futures = [client.submit(run_batch, base, seed, list(ids), cache, pure=False)
+    futures = [client.submit(run_batch, base, seed, list(ids), cache, kernel, pure=False)
                for ids in batch_ids(runs, size)]
     pairs: list[tuple[RunDraw, RunRecord]] = []
     failures = 0
@@ -377,27 +437,37 @@ def _gather(client: Any, base: Any, runs: int, seed: int, size: int, cache: str 
 
 def _result(scenario: Scenario, seed: int, pairs: list[tuple[RunDraw, RunRecord]],
             wall: float, startup: float, workers: int, engine: str, scheduler: str,
-            size: int) -> CampaignResult:
+            size: int, kernel: str) -> CampaignResult:
     pairs.sort(key=lambda p: p[1].run)
     return CampaignResult(scenario=scenario, seed=seed, draws=tuple(d for d, _ in pairs),
                           records=tuple(r for _, r in pairs), wall_time=wall,
                           startup_time=startup, workers=workers, engine=engine,
-                          scheduler=scheduler, batch_size=size)
+                          scheduler=scheduler, batch_size=size, kernel=kernel)
 
 
-def replay_run(scenario: Scenario, seed: int, run: int, cache: str | Path | None = None
-               ) -> tuple[RunDraw, RunRecord, Any]:
+def replay_run(scenario: Scenario, seed: int, run: int, cache: str | Path | None = None,
+               kernel: str = "scalar") -> tuple[RunDraw, RunRecord, Any]:
     """Run ``run`` of the campaign alone: its draw, record and trajectory.
 
     The record is the campaign's, number for number (the same draws, the same
-    C library, the same chunks), but for ``wall_time``.
+    C library and kernel, the same chunks; a batched kernel runs it alone in a padded
+    batch, and a lane never changes a run's numbers), but for ``wall_time``.
     """
     from cpfkit.simulation.run_check import as_result
 
     scenario.campaign.check_horizon(scenario.duration)
-    library = _library(scenario.law, scenario.family,
-                       None if cache is None else str(Path(cache).resolve()))
+    cache_arg = None if cache is None else str(Path(cache).resolve())
+    library = _library(scenario.law, scenario.family, cache_arg)
+    kernel = kernel_of(scenario, kernel, cache_arg)
     draw = draw_run(scenario, seed, run)
     single = run_scenario(scenario, draw)
-    record, trajectory = check_run(single, library, run, keep_trajectory=True)
+    if kernel == "scalar":
+        record, trajectory = check_run(single, library, run, keep_trajectory=True)
+    else:
+        from cpfkit.codegen.batch import load_batch_library
+        from cpfkit.simulation.batch_check import check_batch
+
+        batch = load_batch_library(scenario.law, scenario.family, cache_arg)
+        ((record, trajectory),) = check_batch([single], [run], batch, kernel, library,
+                                              keep_trajectory=True)
     return draw, record, as_result(single, trajectory, record.wall_time)

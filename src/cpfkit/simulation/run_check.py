@@ -63,6 +63,7 @@ __all__ = [
     "RunTrajectory",
     "as_result",
     "check_run",
+    "judge_run",
     "judged_steps",
     "lyapunov_slack",
     "prop2_covers",
@@ -283,6 +284,27 @@ def check_run(scenario: Scenario, library: Any, run: int = 0, *,
     end = done + 1
     with np.errstate(all="ignore"):
         lyap[:end] = session.lyapunov(states[:end])  # once: only the final check needs them
+    return judge_run(scenario, library, run, states[:end], controls[:end], diags[:end],
+                     lyap[:end], diverged, start, keep_trajectory=keep_trajectory,
+                     refine=refine)
+
+
+def judge_run(scenario: Scenario, library: Any, run: int, states: np.ndarray,
+              controls: np.ndarray, diags: np.ndarray, lyap: np.ndarray, diverged: bool,
+              start: float, *, keep_trajectory: bool = False, refine: bool = True
+              ) -> tuple[RunRecord, RunTrajectory | None]:
+    """Judge an integrated run from its samples up to its stop (see :func:`check_run`).
+
+    ``states``, ``controls``, ``diags`` and ``lyap`` hold the samples 0 .. stop;
+    ``diverged`` whether the integration left the floats before the last of them;
+    ``start`` the ``perf_counter`` time the run began; ``library`` the scalar library
+    (for the refined run).
+    """
+    spec = scenario.campaign
+    dt = scenario.dt
+    hold = spec.hold_for(scenario.duration)
+    edges = scenario.graph.edge_list()
+    end = states.shape[0]
     finite_v = _finite_rows(lyap[:end])
     if not finite_v.all():
         end, diverged = max(1, int(np.argmin(finite_v))), True

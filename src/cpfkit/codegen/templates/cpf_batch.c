@@ -5,17 +5,23 @@
 
 int cpf_batch_run_generic(const cpf_batch_fleet *f, double h, long steps, double *states,
                           double *trajectory);
+int cpf_batch_outputs_generic(const cpf_batch_fleet *f, long count, const double *states,
+                          double *control, double *diagnostics, double *lyapunov);
 int cpf_batch_rhs_generic(long count, const double *states, const double *paths,
                           const double *gains, const double *leader, const double *lxi,
                           double *rates);
 #if CPF_BATCH_X86
 int cpf_batch_run_avx2(const cpf_batch_fleet *f, double h, long steps, double *states,
                        double *trajectory);
+int cpf_batch_outputs_avx2(const cpf_batch_fleet *f, long count, const double *states,
+                          double *control, double *diagnostics, double *lyapunov);
 int cpf_batch_rhs_avx2(long count, const double *states, const double *paths,
                        const double *gains, const double *leader, const double *lxi,
                        double *rates);
 int cpf_batch_run_avx512(const cpf_batch_fleet *f, double h, long steps, double *states,
                          double *trajectory);
+int cpf_batch_outputs_avx512(const cpf_batch_fleet *f, long count, const double *states,
+                          double *control, double *diagnostics, double *lyapunov);
 int cpf_batch_rhs_avx512(long count, const double *states, const double *paths,
                          const double *gains, const double *leader, const double *lxi,
                          double *rates);
@@ -69,5 +75,21 @@ int cpf_batch_rhs(int kernel, long count, const double *states, const double *pa
       return cpf_batch_rhs_avx512(count, states, paths, gains, leader, lxi, rates);
 #endif
     default: return cpf_batch_rhs_generic(count, states, paths, gains, leader, lxi, rates);
+  }
+}
+
+int cpf_batch_outputs(int kernel, const cpf_batch_fleet *fleet, long count,
+                      const double *states, double *control, double *diagnostics,
+                      double *lyapunov) {
+  if (!cpf_batch_supported(kernel)) return CPF_BATCH_EKERNEL;
+  switch (kernel) {
+#if CPF_BATCH_X86
+    case CPF_BATCH_AVX2:
+      return cpf_batch_outputs_avx2(fleet, count, states, control, diagnostics, lyapunov);
+    case CPF_BATCH_AVX512:
+      return cpf_batch_outputs_avx512(fleet, count, states, control, diagnostics, lyapunov);
+#endif
+    default:
+      return cpf_batch_outputs_generic(fleet, count, states, control, diagnostics, lyapunov);
   }
 }

@@ -41,4 +41,12 @@ int cpf_batch_rhs(int kernel, long count, const double *states, const double *pa
                   const double *gains, const double *leader, const double *lxi,
                   double *rates);
 
+/* At count samples states [count][n][NX][W]: the controls F, N, s_dot
+ * [count][n][3][W], the diagnostics x_e, y_e, psi_e, xi, eta [count][n][5][W] and
+ * V, V2 [count][n][2][W], as cpf_fleet_outputs and cpf_fleet_lyapunov give them; any
+ * of the three may be NULL (the diagnostics only with the controls). */
+int cpf_batch_outputs(int kernel, const cpf_batch_fleet *fleet, long count,
+                      const double *states, double *control, double *diagnostics,
+                      double *lyapunov);
+
 #endif

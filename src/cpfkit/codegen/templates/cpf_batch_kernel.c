@@ -36,6 +36,7 @@ static inline cpfv cpfv_ceil(cpfv x) {
 }
 #define CPFV_RUN cpf_batch_run_avx512
 #define CPFV_RHS cpf_batch_rhs_avx512
+#define CPFV_OUT cpf_batch_outputs_avx512
 #elif CPFV_ISA == 1
 #include <immintrin.h>
 #define CPFV_W 4
@@ -59,6 +60,7 @@ static inline cpfv cpfv_ceil(cpfv x) {
 }
 #define CPFV_RUN cpf_batch_run_avx2
 #define CPFV_RHS cpf_batch_rhs_avx2
+#define CPFV_OUT cpf_batch_outputs_avx2
 #else
 #define CPFV_W 4
 typedef double cpfv __attribute__((vector_size(32)));
@@ -79,6 +81,7 @@ static inline cpfv cpfv_hypot(cpfv x, cpfv y) {
 }
 #define CPFV_RUN cpf_batch_run_generic
 #define CPFV_RHS cpf_batch_rhs_generic
+#define CPFV_OUT cpf_batch_outputs_generic
 #endif
 
 static inline cpfv cpfv_set(double x) {
@@ -201,5 +204,62 @@ int CPFV_RHS(long count, const double *states, const double *paths, const double
     cpfv_rhs(arg, res);
     for (j = 0; j < CPF_BATCH_NX; ++j) cpfv_store(rates + ((size_t)c * CPF_BATCH_NX + j) * W, rate[j]);
   }
+  return CPF_BATCH_OK;
+}
+
+int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double *control,
+             double *diagnostics, double *lyapunov) {
+  const int n = f ? f->n : 0, W = CPFV_W;
+  cpfv *st, *pv, *xi, *mask, g[7], l[2], lxi, u[3], d[5], v[2];
+  const cpfv *arg[5], *arg_xi[2];
+  cpfv *res_c[2], *res_l[1], *out[1];
+  void *block = NULL;
+  long c;
+  int i, j, e, nnz;
+  if (!f || n < 1 || !states || count < 0 || !f->nbr_start) return CPF_BATCH_EARG;
+  nnz = f->nbr_start[n];
+  if (posix_memalign(&block, 64, sizeof(cpfv) * ((size_t)n * (CPF_BATCH_NX + CPF_BATCH_NP + 1)
+                                                 + (size_t)nnz + 1)) != 0) {
+    return CPF_BATCH_ENOMEM;
+  }
+  st = (cpfv *)block;
+  pv = st + (size_t)n * CPF_BATCH_NX;
+  xi = pv + (size_t)n * CPF_BATCH_NP;
+  mask = xi + n;
+  for (i = 0; i < n * CPF_BATCH_NP; ++i) pv[i] = cpfv_load(f->paths + (size_t)i * W);
+  for (j = 0; j < 7; ++j) g[j] = cpfv_load(f->gains + (size_t)j * W);
+  for (j = 0; j < 2; ++j) l[j] = cpfv_load(f->leader + (size_t)j * W);
+  for (e = 0; e < nnz; ++e) mask[e] = cpfv_load(f->mask + (size_t)e * W);
+  arg[2] = g; arg[3] = l; arg[4] = &lxi;
+  res_c[0] = u; res_c[1] = d; res_l[0] = v;
+  for (c = 0; c < count; ++c) {
+    const double *x = states + (size_t)c * (size_t)n * CPF_BATCH_NX * W;
+    for (i = 0; i < n * CPF_BATCH_NX; ++i) st[i] = cpfv_load(x + (size_t)i * W);
+    for (i = 0; i < n; ++i) {
+      out[0] = &xi[i];
+      arg_xi[0] = st + (size_t)i * CPF_BATCH_NX; arg_xi[1] = pv + (size_t)i * CPF_BATCH_NP;
+      cpfv_xi(arg_xi, out);
+    }
+    for (i = 0; i < n; ++i) {
+      const size_t row = (size_t)c * (size_t)n + (size_t)i;
+      lxi = cpfv_set(0.0);
+      for (e = f->nbr_start[i]; e < f->nbr_start[i + 1]; ++e) {
+        lxi = lxi + mask[e] * (xi[i] - xi[f->nbr[e]]);
+      }
+      arg[0] = st + (size_t)i * CPF_BATCH_NX; arg[1] = pv + (size_t)i * CPF_BATCH_NP;
+      if (control) {
+        cpfv_controller(arg, res_c);
+        for (j = 0; j < 3; ++j) cpfv_store(control + (row * 3 + j) * W, u[j]);
+        if (diagnostics) {
+          for (j = 0; j < 5; ++j) cpfv_store(diagnostics + (row * 5 + j) * W, d[j]);
+        }
+      }
+      if (lyapunov) {
+        cpfv_lyapunov(arg, res_l);
+        for (j = 0; j < 2; ++j) cpfv_store(lyapunov + (row * 2 + j) * W, v[j]);
+      }
+    }
+  }
+  free(block);
   return CPF_BATCH_OK;
 }

@@ -1,0 +1,121 @@
+"""Campaigns on the batched kernels: the same outcomes as the scalar C, runs independent of
+lanes, workers and batches, the kernel named in the summary, and the replay reproducing a run.
+
+Agreement of the continuous columns is relative to max(|value|, 1): the errors, peaks and
+V2 rises in units of its slack are O(1) quantities integrated down to rounding, whose last
+bits libmvec moves by about 1e-15 of that scale.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cpfkit.cli import montecarlo as cli_montecarlo
+from cpfkit.cli.main import main
+from cpfkit.codegen.batch import load_batch_library
+from cpfkit.simulation import campaign
+from cpfkit.simulation.campaign import kernel_of, replay_run, run_batch, run_campaign
+from cpfkit.simulation.scenario import default_scenario, load_scenario
+
+RUNS = 200
+OUTCOME_COLUMNS = ("outcome", "converged", "crossings", "wraps", "v2_monotone", "v_monotone",
+                   "reachable", "condition17")
+CONTINUOUS = ("settling_time", "stop_time", "peak_F", "peak_N", "v2_max_rise", "final_error")
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def campaigns(build_cache):
+    scenario = default_scenario()
+    batch = load_batch_library(cache=str(build_cache))
+    out = {}
+    for kernel in ("scalar", *batch.kernels()):
+        out[kernel] = run_campaign(scenario, RUNS, 11, engine="loop", kernel=kernel,
+                                   cache=build_cache)
+    return out
+
+
+def _strip(record):
+    return dataclasses.replace(record, wall_time=0.0)
+
+
+def test_the_generic_kernel_gives_the_scalar_records_bit_for_bit(campaigns):
+    scalar, generic = campaigns["scalar"], campaigns["generic"]
+    assert generic.kernel == "generic"
+    assert [_strip(r) for r in generic.records] == [_strip(r) for r in scalar.records]
+
+
+@pytest.mark.parametrize("kernel", ["avx2", "avx512"])
+def test_the_vector_kernels_give_the_same_outcomes(campaigns, kernel):
+    if kernel not in campaigns:
+        pytest.skip(f"this CPU does not run the {kernel} kernel")
+    scalar, vector = campaigns["scalar"], campaigns[kernel]
+    assert vector.kernel == kernel and vector.runs == RUNS
+    worst = 0.0
+    for a, b in zip(scalar.records, vector.records, strict=True):
+        assert [getattr(a, c) for c in OUTCOME_COLUMNS] == [getattr(b, c)
+                                                             for c in OUTCOME_COLUMNS]
+        for column in CONTINUOUS:
+            x, y = getattr(a, column), getattr(b, column)
+            assert (x is None) == (y is None), (a.run, column)
+            if x is not None:
+                worst = max(worst, abs(x - y) / max(abs(x), 1.0))
+    assert worst < 1e-12
+
+
+def test_a_runs_numbers_do_not_depend_on_its_batch(build_cache):
+    scenario = default_scenario()
+    kernel = kernel_of(scenario, "auto", str(build_cache))
+    whole = run_batch(scenario, 3, range(12), str(build_cache), kernel)
+    parts = (run_batch(scenario, 3, [5, 1, 9], str(build_cache), kernel)
+             + run_batch(scenario, 3, [0], str(build_cache), kernel))
+    by_id = {r.run: _strip(r) for _d, r in whole}
+    assert all(by_id[r.run] == _strip(r) for _d, r in parts)
+
+
+def test_links_dropped_per_run_are_run_per_lane(build_cache):
+    scenario = load_scenario(EXAMPLES / "near_starts.toml")
+    assert scenario.campaign.link_drop > 0
+    scalar = run_batch(scenario, 5, range(16), str(build_cache), "scalar")
+    generic = run_batch(scenario, 5, range(16), str(build_cache), "generic")
+    assert any(d.dropped for d, _r in scalar)  # some runs lost links, and differ in lanes
+    assert [_strip(r) for _d, r in generic] == [_strip(r) for _d, r in scalar]
+
+
+def test_the_replay_reproduces_a_run_with_its_kernel(build_cache):
+    scenario = default_scenario()
+    kernel = kernel_of(scenario, "auto", str(build_cache))
+    (_draw, record), = run_batch(scenario, 7, [4], str(build_cache), kernel)
+    again = replay_run(scenario, 7, 4, build_cache, kernel=kernel)[1]
+    assert _strip(again) == _strip(record)
+
+
+def test_auto_is_scalar_for_curves_and_a_lacking_kernel_is_refused(build_cache):
+    curves = load_scenario(EXAMPLES / "figure_eight.toml")
+    assert kernel_of(curves, "auto", str(build_cache)) == "scalar"
+    with pytest.raises(campaign.CampaignError, match="has no vector form"):
+        kernel_of(curves, "avx2", str(build_cache))
+    with pytest.raises(campaign.CampaignError, match="--kernel must be one of"):
+        kernel_of(default_scenario(), "sse", str(build_cache))
+
+
+def test_the_cli_choices_are_the_librarys():
+    assert cli_montecarlo.KERNEL_CHOICES == campaign.KERNEL_CHOICES
+
+
+def test_the_summary_names_the_kernel(tmp_path, capsys, monkeypatch, build_cache):
+    monkeypatch.setenv("CPFKIT_CACHE_DIR", str(build_cache))
+    out = tmp_path / "mc"
+    code = main(["montecarlo", "--runs", "24", "--seed", "1", "--workers", "1", "--out",
+                 str(out), "--kernel", "generic", "--format", "json"])
+    assert code in (0, 1)
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["timing"]["kernel"] == "generic"
+    assert json.loads((out / "summary.json").read_text())["timing"]["kernel"] == "generic"
+    assert np.isfinite(summary["timing"]["wall_time_s"])
