@@ -152,7 +152,7 @@ def test_the_trajectory_is_every_step(batch):
 TRAPS = textwrap.dedent("""
     import ctypes, sys
     import numpy as np
-    from cpfkit.codegen.batch import load_batch_library, WIDTHS
+    from cpfkit.codegen.batch import load_batch_library
     kernel, cache = sys.argv[1], sys.argv[2]
     lib = load_batch_library(cache=cache)
     rng = np.random.default_rng(7)
@@ -193,18 +193,10 @@ TRAPS = textwrap.dedent("""
     paths[rows] = [0, 0, 0, 0, 1]
     libm = ctypes.CDLL("libm.so.6")
     traps = 0x01 | 0x04 | 0x08  # FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW (x86-64)
-    width = WIDTHS[kernel]
-    count = m // width
-    def packed(a):
-        return np.ascontiguousarray(a.reshape(count, width, -1).transpose(0, 2, 1))
-    s, p, g, le, q = (packed(a) for a in (states, paths, gains, leader, lxi))
-    out = np.empty((count, 7, width))
-    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-    libm.feenableexcept(traps)
-    rc = lib.lib.cpf_batch_rhs(("generic", "avx2", "avx512").index(kernel), count, ptr(s),
-                               ptr(p), ptr(g), ptr(le), ptr(q), ptr(out))
+    libm.feenableexcept(traps)  # the packing around the call copies, it computes nothing
+    out = lib.rhs(kernel, states, paths, gains, leader, lxi)
     libm.fedisableexcept(traps)
-    assert rc == 0, rc
+    assert out.shape == (m, 7)
     assert np.all(np.isfinite(out)), "non-finite output"
     print("no trap", out.size)
 """)

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -183,7 +183,6 @@ class PathFollowingDesign:
     target: float | None
     torque: float
     method: str = "nlpsol (IPOPT)"
-    start_rate: float = field(default=float("nan"))
 
     @property
     def rate(self) -> float:
@@ -354,7 +353,6 @@ def design_path_following(points: Sequence[OperatingPoint], bounds: PathFollowin
             raise DesignError(
                 f"--torque-max {bounds.torque_max:g} excludes every admissible gain: within the "
                 f"bounds a unit error asks at least {least:.6g} N m of torque")
-    given = dict(zip(GAIN_NAMES, starts[0], strict=True))
     found: list[dict[str, float]] = []
     seeds: list[list[float]] = []
     for k_max in _ladder(bounds):  # nested boxes: a wide box's IPOPT starts from a narrow's best
@@ -383,5 +381,4 @@ def design_path_following(points: Sequence[OperatingPoint], bounds: PathFollowin
             gains = least[int(np.argmin(cost))]
     return PathFollowingDesign(
         gains=gains, rates=_rates(points, gains, law), points=points, best_rate=best,
-        target=target, torque=_torque(points, gains, law),
-        start_rate=min(_rates(points, given, law)))
+        target=target, torque=_torque(points, gains, law))
