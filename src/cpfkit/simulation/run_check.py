@@ -38,12 +38,14 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
 from cpfkit._arrays import readonly
 from cpfkit.coordination.condition17 import condition17
+from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import has_globally_reachable_vertex
 from cpfkit.graph.spectrum import laplacian_spectrum
 from cpfkit.simulation.metrics import HOLD_RTOL, error_signals, held, settling_time
@@ -87,6 +89,8 @@ REFINE_FACTOR = 10
 #: robot here). A longer one is not refined, and a V2 rise stays a failure (``v2_rise``).
 MAX_REFINED_STEPS = 400_000
 FAILURES = ("diverged", "v2_rise", "not_converged")
+#: Graphs and gains whose Proposition 2 coverage is kept (:func:`prop2_covers`).
+PROP2_CACHE_SIZE = 4096
 
 
 def lyapunov_slack(values: np.ndarray) -> np.ndarray:
@@ -156,16 +160,24 @@ def _buffers(samples: int, n: int, fresh: bool = False
 def prop2_covers(scenario: Scenario) -> tuple[bool, bool]:
     """``(reachable, condition17)``: whether Proposition 2 covers the graph and gains.
 
+    Cached by graph and gains: the runs of a campaign share a few graphs (its links
+    dropped or not), and the spectrum is the same each time.
+
     Examples
     --------
     >>> from cpfkit.simulation.scenario import default_scenario
     >>> prop2_covers(default_scenario())
     (True, True)
     """
-    if not has_globally_reachable_vertex(scenario.graph):
+    return _prop2_covers(scenario.graph, scenario.coordination.a, scenario.coordination.b)
+
+
+@lru_cache(maxsize=PROP2_CACHE_SIZE)
+def _prop2_covers(graph: Digraph, a: float, b: float) -> tuple[bool, bool]:
+    if not has_globally_reachable_vertex(graph):
         return False, False
-    mu = laplacian_spectrum(scenario.graph).nonzero
-    return True, bool(condition17(mu, scenario.coordination.a, scenario.coordination.b).holds)
+    mu = laplacian_spectrum(graph).nonzero
+    return True, bool(condition17(mu, a, b).holds)
 
 
 def psi_e_wraps(psi_e: np.ndarray) -> np.ndarray:
