@@ -147,6 +147,18 @@ class PreparedBatch:
     fleet: Any
     keep: list[Any]
 
+    @property
+    def edges(self) -> np.ndarray:
+        """(nnz, 2) 0-based edges ``(i, j)`` of the union of the replicas' graphs."""
+        start, nbr = self.keep[3], self.keep[4]
+        rows = np.repeat(np.arange(self.n), np.diff(start))
+        return np.column_stack([rows, nbr[:rows.size]]).astype(np.intp)
+
+    @property
+    def mask(self) -> np.ndarray:
+        """(nnz, W): 1 where a replica has the edge (a padding lane copies lane 0)."""
+        return self.keep[5][:self.edges.shape[0]]
+
 
 @dataclass(frozen=True)
 class BatchLibrary:

@@ -18,7 +18,6 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -26,15 +25,14 @@ import numpy as np
 from cpfkit.simulation.metrics import HOLD_RTOL, error_signals, held
 from cpfkit.simulation.run_check import (
     CHECK_INTERVAL,
-    MAX_REFINED_STEPS,
-    REFINE_FACTOR,
     RunRecord,
     RunTrajectory,
     _peak,
-    check_run,
     judge_run,
     lyapunov_slack,
+    outcome_of,
     prop2_covers,
+    refined_rise,
 )
 from cpfkit.simulation.scenario import Scenario
 from cpfkit.symbolic.robot import STATE_NAMES
@@ -107,12 +105,7 @@ def check_batch(scenarios: Sequence[Scenario], runs: Sequence[int], batch: Any, 
     initial = np.stack([np.asarray(f.initial, dtype=float) for f in fleets])
     states[0] = np.moveaxis(np.concatenate([initial, np.repeat(initial[:1], width - lanes,
                                                                axis=0)]), 0, -1)
-    union = sorted({e for s in scenarios for e in s.graph.edge_list()})
-    edges = np.array([(i - 1, j - 1) for i, j in union], dtype=np.intp).reshape(-1, 2)
-    mask = np.zeros((len(union), width))
-    for k, s in enumerate(scenarios):
-        own = set(s.graph.edge_list())
-        mask[:, k] = [1.0 if e in own else 0.0 for e in union]
+    edges, mask = prepared.edges, prepared.mask  # the union of the lanes' graphs, masked
     chunk = max(1, round(CHECK_INTERVAL / dt))
     done = np.zeros(lanes, dtype=np.int64)
     last_above = np.full(lanes, -1)
@@ -225,22 +218,10 @@ def judge_lanes(scenarios: Sequence[Scenario], library: Any, runs: Sequence[int]
         v2_ok, v2_max = v2_rise[k] <= 1.0, min(max(float(v2_rise[k]), 0.0), sys.float_info.max)
         v_ok = v_rise[k] <= 1.0
         reachable, cond17 = prop2_covers(scenarios[k])
-        refined = None
-        if not v2_ok and not diverged[k] and (end - 1) * REFINE_FACTOR <= MAX_REFINED_STEPS:
-            fine = scenarios[k].with_time(dt=dt / REFINE_FACTOR, duration=max(float(t_end), dt))
-            fine = replace(fine, campaign=replace(spec, early_stop=False))
-            refined = check_run(fine, library, runs[k], refine=False,
-                                reuse_buffers=False)[0].v2_max_rise
-        if diverged[k]:
-            outcome = "diverged"
-        elif not v2_ok:
-            outcome = "v2_rise" if refined is None or refined > 1.0 else "coarse_step"
-        elif crossings[k]:
-            outcome = "speed_crossing"
-        elif not (reachable and cond17):
-            outcome = "outside_prop2"
-        else:
-            outcome = "converged" if converged else "not_converged"
+        refined = (refined_rise(scenarios[k], library, runs[k], end)
+                   if not v2_ok and not diverged[k] else None)
+        outcome = outcome_of(bool(diverged[k]), bool(v2_ok), refined, int(crossings[k]),
+                             reachable and cond17, bool(converged))
         records.append(RunRecord(
             run=runs[k], outcome=outcome, converged=bool(converged), settling_time=settled,
             stop_time=float(np.arange(end)[-1] * dt), peak_F=float(peak_F[k]),

@@ -68,8 +68,10 @@ __all__ = [
     "judge_run",
     "judged_steps",
     "lyapunov_slack",
+    "outcome_of",
     "prop2_covers",
     "psi_e_wraps",
+    "refined_rise",
 ]
 
 #: Simulated seconds between two early-stop checks (one C call per chunk).
@@ -301,6 +303,31 @@ def check_run(scenario: Scenario, library: Any, run: int = 0, *,
                      refine=refine)
 
 
+def refined_rise(scenario: Scenario, library: Any, run: int, end: int) -> float | None:
+    """V2's largest rise when the run's ``end`` samples are integrated again at
+    ``dt / REFINE_FACTOR`` (None when that is over :data:`MAX_REFINED_STEPS` steps)."""
+    dt = scenario.dt
+    if (end - 1) * REFINE_FACTOR > MAX_REFINED_STEPS:
+        return None
+    fine = scenario.with_time(dt=dt / REFINE_FACTOR, duration=max((end - 1) * dt, dt))
+    fine = replace(fine, campaign=replace(scenario.campaign, early_stop=False))
+    return check_run(fine, library, run, refine=False, reuse_buffers=False)[0].v2_max_rise
+
+
+def outcome_of(diverged: bool, v2_ok: bool, refined: float | None, crossings: int,
+               covered: bool, converged: bool) -> str:
+    """The outcome of a judged run, first match wins (see the module)."""
+    if diverged:
+        return "diverged"
+    if not v2_ok:
+        return "v2_rise" if refined is None or refined > 1.0 else "coarse_step"
+    if crossings:
+        return "speed_crossing"
+    if not covered:
+        return "outside_prop2"
+    return "converged" if converged else "not_converged"
+
+
 def judge_run(scenario: Scenario, library: Any, run: int, states: np.ndarray,
               controls: np.ndarray, diags: np.ndarray, lyap: np.ndarray, diverged: bool,
               start: float, *, keep_trajectory: bool = False, refine: bool = True
@@ -332,23 +359,9 @@ def judge_run(scenario: Scenario, library: Any, run: int, states: np.ndarray,
     v_ok, _ = _monotone(lyap[:end, :, 0], keep)
     crossings = len(speed_crossings(t, v))
     reachable, cond17 = prop2_covers(scenario)
-    refined = None
-    fine_steps = (end - 1) * REFINE_FACTOR
-    if not v2_ok and not diverged and refine and fine_steps <= MAX_REFINED_STEPS:
-        fine = scenario.with_time(dt=dt / REFINE_FACTOR, duration=max(float(t[-1]), dt))
-        fine = replace(fine, campaign=replace(spec, early_stop=False))
-        refined = check_run(fine, library, run, refine=False,
-                            reuse_buffers=False)[0].v2_max_rise
-    if diverged:
-        outcome = "diverged"
-    elif not v2_ok:
-        outcome = "v2_rise" if refined is None or refined > 1.0 else "coarse_step"
-    elif crossings:
-        outcome = "speed_crossing"
-    elif not (reachable and cond17):
-        outcome = "outside_prop2"
-    else:
-        outcome = "converged" if converged else "not_converged"
+    refined = (refined_rise(scenario, library, run, end)
+               if not v2_ok and not diverged and refine else None)
+    outcome = outcome_of(diverged, v2_ok, refined, crossings, reachable and cond17, converged)
     record = RunRecord(
         run=run, outcome=outcome, converged=converged, settling_time=settled,
         stop_time=float(t[-1]), peak_F=_peak(controls[:end, :, 0]),
