@@ -20,18 +20,19 @@ import pytest
 
 from cpfkit.codegen.binding import load_library
 from cpfkit.codegen.build import build_library
+from cpfkit.codegen.check_cases import BOUNDS
 from cpfkit.codegen.package import library_sources, write_package
 from cpfkit.symbolic.functions import controller_function, evaluate
 from cpfkit.symbolic.robot import robot_functions
 
 #: Bound on ``rel`` of the float build's controller, RHS and xi (measured max 3.1e-4,
-#: 99 % quantile 1.1e-5 on the inputs below).
-FLOAT_BOUND = 1e-3
+#: 99 % quantile 1.1e-5 on the inputs below), the one the board firmware checks.
+FLOAT_BOUND = BOUNDS["float"]
 #: Bound on the 99th percentile of ``rel`` of the float RK4 step (measured 7.8e-5; its
 #: max, 1.1, is at eps0 = 0.09, k3 = 5 with h = 0.2, a step that blows up: y_e goes from
 #: -10 to 8 between stages and r to 2.5e5, so any rounding is amplified; next worst 1.8e-2).
 FLOAT_RK4_Q99 = 1e-3
-DOUBLE_BOUND = 1e-12
+DOUBLE_BOUND = BOUNDS["double"]
 
 
 @pytest.fixture(scope="session")

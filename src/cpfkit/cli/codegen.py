@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 
-__all__ = ["PRECISIONS", "register", "run"]
+__all__ = ["BOARDS", "PRECISIONS", "register", "run"]
 
 #: ``--precision`` choices (those of :data:`cpfkit.codegen.package.PRECISIONS`; the library
 #: is imported only when the command runs, so that ``cpfkit --help`` stays fast).
 PRECISIONS = ("double", "float")
+#: ``--board`` choices (:func:`cpfkit.codegen.board.board_names`, for the same reason).
+BOARDS = ("mps2-an386",)
 
 DESCRIPTION = """\
 Generate C99 code of the controller (Proposition 1 with the coordination law,
@@ -24,8 +26,21 @@ gains.delta). cpf_config.h (CPF_SIGMA, CPF_SIGMA_DELTA), cpf_version() and
 the comment at the top of every file name it.
 The same inputs give byte-identical files; each begins with a comment naming
 cpfkit, CasADi, the law and the sha256 of the inputs.
-Exit 0 on success, 2 for bad input (scenario, --delta, existing --out without
---force).
+--board mps2-an386 adds board/: a self-checking firmware for the board (a
+Cortex-M4F; use it with --precision float). Its harness calls cpf_controller()
+at 1200 fixed inputs (random ones on lines and circles, and the edges y_e = 0,
+psi_e = sigma, |y_e| up to 1e6 m, psi_e = +-pi) and compares F, N and s_dot
+with the CasADi controller evaluated in double at the same inputs when the
+package was generated (embedded as constant arrays): error |c - ref| /
+max(|ref|, 1) against the bound 1e-3 (float) or 1e-12 (double); it prints the
+largest errors, the worst input and PASS or FAIL through semihosting, and exits
+with 0 or 1. `make -C DIR board` builds it (arm-none-eabi-gcc with newlib: the
+Debian packages gcc-arm-none-eabi and libnewlib-arm-none-eabi), `make -C DIR
+qemu` runs it under qemu-system-arm -M mps2-an386 (package qemu-system-arm),
+and `make -C DIR icount` counts the instructions per controller call. Boards
+are for lines and circles (not curve paths).
+Exit 0 on success, 2 for bad input (scenario, --delta, --board with curve
+paths, existing --out without --force).
 """
 
 
@@ -42,6 +57,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--precision", choices=PRECISIONS, default="double",
                    help="arithmetic of the generated code (default: double); float uses "
                         "float literals and sinf, cosf, atan2f, sqrtf, hypotf, ... throughout")
+    p.add_argument("--board", choices=BOARDS, default=None,
+                   help="also write board/, a self-checking firmware of the controller for "
+                        "this board, run by make -C DIR qemu (see above)")
     options.add_force(p)
     options.add_format(p)
     options.add_law(p)
@@ -57,12 +75,12 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = scenario_of(args)
     with atomic_directory(args.out, force=args.force) as tmp:
-        package = generate_package(scenario, args.precision)
+        package = generate_package(scenario, args.precision, board=args.board)
         write_package(package, tmp)
     report = {"out": str(args.out), "files": list(package.files), "bytes": package.size,
               "precision": package.precision, "law": law_options(package.law),
               "generator": package.generator, "input_sha256": package.input_hash,
-              "scenario": scenario.name}
+              "scenario": scenario.name, "board": args.board}
     if args.format == "json":
         print(json.dumps(report, indent=2))
     else:
@@ -70,4 +88,8 @@ def run(args: argparse.Namespace) -> int:
               f"{package.precision}) to {args.out}\nlaw: {law_label(package.law)}\n"
               f"{package.generator}; inputs sha256 {package.input_hash}\n"
               f"build: make -C {args.out}  (or cmake -S {args.out} -B build)")
+        if args.board:
+            print(f"board {args.board}: make -C {args.out} board (firmware), "
+                  f"make -C {args.out} qemu (its check under QEMU), "
+                  f"make -C {args.out} icount (instructions per call)")
     return 0

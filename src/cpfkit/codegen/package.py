@@ -26,7 +26,7 @@ import json
 import re
 import tempfile
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -36,6 +36,9 @@ from typing import Any, Literal
 import casadi as ca
 
 from cpfkit import __version__
+from cpfkit.codegen.board import Board, load_board
+from cpfkit.codegen.check_cases import check_cases
+from cpfkit.codegen.firmware import BOARD_FOLDER, board_sources, board_template_texts
 from cpfkit.errors import CodegenError
 from cpfkit.limits import LAW_CACHE_SIZE
 from cpfkit.symbolic.control_law import (
@@ -253,7 +256,7 @@ def _banner(name: str, generator: str, precision: str, digest: str,
     if name.startswith(GENERATED_NAME + "."):
         lines.append("Entry points need every arg[i] and res[i] non-null: call them through "
                      "cpf.h.")
-    if name in ("Makefile", "CMakeLists.txt"):
+    if name in ("Makefile", "CMakeLists.txt") or name.endswith((".mk", ".awk")):
         return "".join(f"# {line}\n" for line in lines) + "\n"
     return "/*\n" + "".join(f" * {line}\n" for line in lines) + " */\n"
 
@@ -264,22 +267,32 @@ def _law_key(law: PathFollowingLaw) -> str:
 
 
 def _package(precision: Precision, fleet: FleetData | None, law: PathFollowingLaw,
-             family: PathFamily = ARC) -> CPackage:
+             family: PathFamily = ARC, board: Board | None = None) -> CPackage:
     if precision not in PRECISIONS:
         raise CodegenError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     generator = f"cpfkit {__version__} (CasADi {ca.__version__})"
     templates = LIBRARY_TEMPLATES + (EXAMPLE_TEMPLATES if fleet is not None else ())
     sources = {name: _template(name) for name in templates}
+    hashed = dict(sources)
+    if board is not None:
+        cases = check_cases(law, precision, family)
+        hashed.update({f"{BOARD_FOLDER}/{k}": v for k, v in board_template_texts().items()})
     inputs = {"cpfkit": __version__, "casadi": ca.__version__, "precision": precision,
               "law": _law_key(law), "paths": family.describe(),
               "templates": {k: hashlib.sha256(v.encode()).hexdigest()
-                            for k, v in sources.items()},
-              "fleet": fleet.as_dict() if fleet is not None else None}
+                            for k, v in hashed.items()},
+              "fleet": fleet.as_dict() if fleet is not None else None,
+              "board": asdict(board) if board is not None else None}
     digest = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
     files = {**_casadi_sources(precision, law, family),
              "cpf_config.h": _config(precision, generator, digest, law, family), **sources}
     if fleet is not None:
         files.update(_scenario_sources(fleet, precision))
+    if board is not None:
+        files.update(board_sources(board, cases, family))
+        if "Makefile" in files:
+            files["Makefile"] += (f"\n# The self-checking firmware for {board.name}: make board, "
+                                  f"make qemu, make icount.\ninclude {BOARD_FOLDER}/board.mk\n")
     files = {name: _banner(name, generator, precision, digest, law) + files[name]
              for name in sorted(files)}
     return CPackage(files=MappingProxyType(files), precision=precision, input_hash=digest,
@@ -334,7 +347,8 @@ def _cached_library_sources(precision: Precision, law: PathFollowingLaw, family:
 
 
 def generate_package(fleet: FleetData | Any, precision: Precision = "double", *,
-                     law: PathFollowingLaw | None = None) -> CPackage:
+                     law: PathFollowingLaw | None = None, board: str | None = None
+                     ) -> CPackage:
     """The complete C package of a scenario.
 
     Parameters
@@ -349,21 +363,27 @@ def generate_package(fleet: FleetData | Any, precision: Precision = "double", *,
         Arithmetic of the generated code.
     law : PathFollowingLaw, optional
         Another law than the fleet's (checked against its gains).
+    board : str, optional
+        A board of :func:`~cpfkit.codegen.board.board_names` (``"mps2-an386"``): add
+        the folder ``board/`` of :mod:`~cpfkit.codegen.firmware`, a self-checking
+        firmware of the controller, and its targets to the Makefile.
 
     Returns
     -------
     CPackage
         The library files plus ``cpf_scenario.[ch]``, ``main.c``, ``Makefile``
-        and ``CMakeLists.txt``.
+        and ``CMakeLists.txt`` (and ``board/...``).
 
     Raises
     ------
     CodegenError
         If ``precision`` is unknown, ``fleet`` is neither a FleetData nor a
-        scenario, or ``law`` is not a PathFollowingLaw.
+        scenario, ``law`` is not a PathFollowingLaw, ``board`` is unknown, or the
+        fleet's paths are curves (the board's check inputs are lines and circles).
     GainsError
         If ``law`` does not admit the fleet's gains (``delta >= eps0``).
     """
+    target = load_board(board) if board is not None else None
     if not isinstance(fleet, FleetData):
         to_fleet = getattr(fleet, "fleet_data", None)
         if not callable(to_fleet):
@@ -371,7 +391,7 @@ def generate_package(fleet: FleetData | Any, precision: Precision = "double", *,
         fleet = to_fleet()
     if law is not None:
         fleet = replace(fleet, law=_checked_law(law))
-    return _package(precision, fleet, fleet.law, fleet.family)
+    return _package(precision, fleet, fleet.law, fleet.family, target)
 
 
 def write_package(package: CPackage, directory: str | Path) -> list[Path]:
@@ -393,6 +413,7 @@ def write_package(package: CPackage, directory: str | Path) -> list[Path]:
     written = []
     for name, text in package.files.items():
         path = target / name
+        path.parent.mkdir(exist_ok=True)
         path.write_bytes(text.encode("utf-8"))
         written.append(path)
     return written

@@ -1,0 +1,80 @@
+# board/board.mk - the self-checking firmware of the controller for @BOARD@
+# (@SUMMARY@), included by ../Makefile. From the package's folder:
+#   make board    build board/build/cpf_board_check.elf and print its sizes
+#   make qemu     build it and run it under qemu-system-arm -M @QEMU_MACHINE@; its
+#                 output (semihosting) goes to stdout, and the status is the check's:
+#                 0 PASS, 1 FAIL (make then fails)
+#   make icount   run it under QEMU's instruction trace and print the instructions
+#                 per cpf_controller() call (QEMU counts instructions: it is not
+#                 cycle-accurate, and a real core also waits on memory and the FPU)
+# Needs the Debian packages gcc-arm-none-eabi and libnewlib-arm-none-eabi (board),
+# and qemu-system-arm (qemu, icount). Override ARM_CC, ARM_SIZE, ARM_NM and QEMU for
+# other installations.
+ARM_CC ?= arm-none-eabi-gcc
+ARM_SIZE ?= arm-none-eabi-size
+ARM_NM ?= arm-none-eabi-nm
+QEMU ?= qemu-system-arm
+BOARD_CPU = @CPU_FLAGS@
+BOARD_CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic@WARNINGS@
+BOARD_LDFLAGS = -nostartfiles -T board/cpf_board.ld -Wl,--gc-sections \
+  -Wl,-Map=$(BOARD_BUILD)/cpf_board_check.map --specs=nano.specs --specs=nosys.specs
+BOARD_BUILD = board/build
+FIRMWARE = $(BOARD_BUILD)/cpf_board_check.elf
+LIBRARY_OBJ = $(BOARD_BUILD)/cpf_gen.o $(BOARD_BUILD)/cpf.o
+HARNESS_OBJ = $(BOARD_BUILD)/cpf_board_startup.o $(BOARD_BUILD)/cpf_board_semihost.o \
+  $(BOARD_BUILD)/cpf_board_check.o $(BOARD_BUILD)/cpf_check_data.o
+QEMU_RUN = $(QEMU) -M @QEMU_MACHINE@ -nographic -monitor none -serial none \
+  -chardev stdio,id=cpf_console -semihosting-config enable=on,target=native,chardev=cpf_console \
+  -kernel $(FIRMWARE)
+ARM_PACKAGES = the Debian packages gcc-arm-none-eabi and libnewlib-arm-none-eabi \
+  (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)
+
+board: $(FIRMWARE) board-size
+
+qemu: board-qemu-tool $(FIRMWARE)
+	$(QEMU_RUN)
+
+icount: board-qemu-tool $(FIRMWARE)
+	@$(QEMU_RUN) -singlestep -d exec,nochain -D /dev/fd/3 3>&1 >$(BOARD_BUILD)/icount.out \
+	  | awk -f board/cpf_board_icount.awk
+
+$(FIRMWARE): $(LIBRARY_OBJ) $(HARNESS_OBJ) board/cpf_board.ld
+	$(ARM_CC) $(BOARD_CPU) $(BOARD_CFLAGS) $(BOARD_LDFLAGS) -o $@ $(HARNESS_OBJ) \
+	  $(LIBRARY_OBJ) -lm
+
+$(BOARD_BUILD)/%.o: %.c | board-arm-tools
+	@mkdir -p $(BOARD_BUILD)
+	$(ARM_CC) $(BOARD_CPU) $(BOARD_CFLAGS) -ffunction-sections -fdata-sections -I. -Iboard \
+	  -c -o $@ $<
+
+$(BOARD_BUILD)/%.o: board/%.c | board-arm-tools
+	@mkdir -p $(BOARD_BUILD)
+	$(ARM_CC) $(BOARD_CPU) $(BOARD_CFLAGS) -ffunction-sections -fdata-sections -I. -Iboard \
+	  -c -o $@ $<
+
+$(BOARD_BUILD)/cpf_gen.o: cpf_gen.c cpf_gen.h
+$(BOARD_BUILD)/cpf.o: cpf.c cpf.h cpf_config.h cpf_gen.h
+$(HARNESS_OBJ): board/cpf_board.h board/cpf_board_io.h board/cpf_check_data.h cpf.h \
+  cpf_config.h
+
+# Sizes: the library objects whole (every function of cpf_gen.c and cpf.c), the
+# firmware, and the firmware's code and constants by origin (cpf_board_size.awk).
+board-size: $(FIRMWARE)
+	@$(ARM_SIZE) $(LIBRARY_OBJ) $(FIRMWARE)
+	@awk -f board/cpf_board_size.awk $(BOARD_BUILD)/cpf_board_check.map
+
+board-arm-tools:
+	@command -v $(ARM_CC) >/dev/null 2>&1 || { echo "make board: $(ARM_CC) not found:" \
+	  "install $(ARM_PACKAGES)" >&2; exit 1; }
+	@case "$$($(ARM_CC) $(BOARD_CPU) -print-file-name=libm.a)" in /*) ;; *) \
+	  echo "make board: $(ARM_CC) has no libm for $(BOARD_CPU): install $(ARM_PACKAGES)" >&2; \
+	  exit 1;; esac
+
+board-qemu-tool:
+	@command -v $(QEMU) >/dev/null 2>&1 || { echo "make qemu: $(QEMU) not found: install" \
+	  "the Debian package qemu-system-arm (apt-get install qemu-system-arm)" >&2; exit 1; }
+
+board-clean:
+	rm -rf $(BOARD_BUILD)
+
+.PHONY: board qemu icount board-size board-arm-tools board-qemu-tool board-clean
