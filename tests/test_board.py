@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpfkit.cli.codegen import BOARDS
+from cpfkit.cli.codegen import board_choices
 from cpfkit.codegen.board import board_names, load_board, parse_board
 from cpfkit.codegen.check_cases import BOUNDS, CHECK_COUNT, KINDS, check_cases
 from cpfkit.codegen.package import generate_package, write_package
@@ -30,7 +30,19 @@ from cpfkit.symbolic.functions import controller_function, evaluate
 
 BOARD = "mps2-an386"
 TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-objdump", "qemu-system-arm")
-MISSING = [tool for tool in TOOLS if shutil.which(tool) is None]
+
+
+def _missing() -> list[str]:
+    missing = [tool for tool in TOOLS if shutil.which(tool) is None]
+    if "arm-none-eabi-gcc" not in missing:  # newlib is only recommended by the compiler
+        libm = subprocess.run(["arm-none-eabi-gcc", *load_board(BOARD).cpu_flags,
+                               "-print-file-name=libm.a"], capture_output=True, text=True)
+        if not os.path.isabs(libm.stdout.strip()):
+            missing.append("newlib (libm.a)")
+    return missing
+
+
+MISSING = _missing()
 REQUIRED = os.environ.get("CPFKIT_REQUIRE_BOARD") == "1"
 #: 2 pi, the period of the heading wrap in the controller (the mutated constant).
 TWO_PI = "6.2831853071795862e+00f"
@@ -60,7 +72,7 @@ def float_package(tmp_path_factory):
 # --- the description ----------------------------------------------------------------------
 
 def test_the_cli_lists_the_described_boards():
-    assert BOARDS == board_names() == (BOARD,)
+    assert board_choices() == board_names() == (BOARD,)
 
 
 def test_the_board_description():
@@ -84,6 +96,8 @@ GOOD = Path(__file__).parents[1].joinpath("src/cpfkit/codegen/boards", f"{BOARD}
     ('length = 0x00400000\n\n[memory.data]', 'length = 0\n\n[memory.data]',
      "memory.code.length must be > 0"),
     ('qemu_machine = "mps2-an386"', 'qemu_machine = ""', "qemu_machine must be a non-empty"),
+    ('origin = 0x00000000', 'origin = 0x00000040',
+     "memory.code.origin must be a multiple of 256 (VTOR aligns the 192-byte vector table"),
     ('name = "mps2-an386"', 'name = "mps2-an386"\nflash = 1', "flash must be one of the keys"),
     ('name = "mps2-an386"', 'name = "stm32f4"', "name must be the file's name 'mps2-an386'"),
 ])
@@ -209,6 +223,8 @@ HOST_IO = """\
 void cpf_board_write(const char *text) { fputs(text, stdout); }
 void cpf_board_exit(int status) { exit(status); }
 long cpf_board_stack_used(void) { return -1; }
+long cpf_board_call_stack(void) { return -1; }
+long cpf_board_stack_reserved(void) { return -1; }
 void cpf_board_begin(void) {}
 void cpf_board_end(void) {}
 """
@@ -261,29 +277,36 @@ def test_the_harness_fails_on_a_changed_constant(package_copy):
     assert max(e for e, _ in errors_of(run.stdout).values()) > BOUNDS["float"]
 
 
+def mutate_gain(text: str, row: int, gain: int, factor: float) -> str:
+    """The data file with gain ``gain`` (0 = k1) of input ``row`` times ``factor``."""
+    value = float(check_cases().gains[row, gain])
+    found = re.search(rf"/\* {row} \*/ \{{\{{[^}}]*\}}, \{{[^}}]*\}}, \{{([^}}]*)\}}", text)
+    values = found.group(1).split(", ")
+    assert float(values[gain].rstrip("f")) == pytest.approx(value, rel=1e-7)
+    values[gain] = f"{value * factor!r}f"
+    start, end = found.span(1)
+    return text[:start] + ", ".join(values) + text[end:]
+
+
 def test_the_harness_fails_on_a_gain_other_than_its_references(package_copy):
-    """Mutation: input 5 calls the controller with k3 (the torque gain of eq. 3) 10 % off
+    """Mutation: input 5 calls the controller with k3 (the torque gain of eq. 3) 1 % off
     the k3 of its references."""
     data = package_copy / "board" / "cpf_check_data.c"
-    text = data.read_text()
-    k3 = float(check_cases().gains[5, 2])
-    gains = re.search(r"/\* 5 \*/ \{\{[^}]*\}, \{[^}]*\}, \{([^}]*)\}", text)
-    values = gains.group(1).split(", ")
-    assert float(values[2].rstrip("f")) == pytest.approx(k3, rel=1e-7)
-    values[2] = f"{k3 * 1.1!r}f"
-    start, end = gains.span(1)
-    data.write_text(text[:start] + ", ".join(values) + text[end:])
+    data.write_text(mutate_gain(data.read_text(), 5, 2, 1.01))
     run = host_check(package_copy)
     assert run.returncode == 1 and run.stdout.rstrip().endswith("FAIL"), run.stdout
     assert "worst input 5 " in run.stdout
 
 
-def test_make_names_the_missing_packages(package_copy):
-    run = make(package_copy, "board", "ARM_CC=/nonexistent/arm-none-eabi-gcc")
+@pytest.mark.parametrize("compiler", ["/nonexistent/arm-none-eabi-gcc", ""])
+def test_make_names_the_missing_packages(package_copy, compiler):
+    run = make(package_copy, "board", f"ARM_CC={compiler}")
     assert run.returncode != 0
     assert "gcc-arm-none-eabi" in run.stderr and "libnewlib-arm-none-eabi" in run.stderr
-    run = make(package_copy, "qemu", "QEMU=/nonexistent/qemu-system-arm")
-    assert run.returncode != 0 and "qemu-system-arm" in run.stderr
+    for target in ("qemu", "icount"):
+        emulator = compiler.replace("arm-none-eabi-gcc", "qemu-system-arm")
+        run = make(package_copy, target, f"QEMU={emulator}")
+        assert run.returncode != 0 and "qemu-system-arm" in run.stderr, run
     assert not (package_copy / "board" / "build").exists()
 
 
@@ -306,12 +329,28 @@ def test_the_firmware_passes_under_qemu(firmware):
     assert set(errors) == {"F", "N", "s_dot"}
     assert all(1e-9 < e <= BOUNDS["float"] for e, _ in errors.values()), errors
     assert f"{CHECK_COUNT} inputs" in run.stdout and run.stdout.rstrip().endswith("PASS")
-    assert re.search(r"controller \(cpf_gen.o, cpf.o\): \d+ bytes", sizes)
+    parts = dict(re.findall(r"^(controller|libm)[^:]*: (\d+) bytes", sizes, re.MULTILINE))
+    assert int(parts["controller"]) > 1000 and int(parts["libm"]) > 1000, sizes
+
+
+@needs_tools
+def test_the_stack_of_a_call_is_measured(firmware):
+    """The measured stack of cpf_controller() against the static one of its call chain
+    (gcc -fstack-usage) and libm's: at least the first, at most both."""
+    folder, _ = firmware
+    run = make(folder, "qemu", timeout=120)
     stack = re.search(r"stack: cpf_controller\(\) used at most (\d+) bytes below its caller's "
-                      r"frame \((\d+) bytes in all", run.stdout)
+                      r"stack pointer; the firmware (\d+) of its (\d+) reserved\n", run.stdout)
     assert stack, run.stdout
-    own, total = int(stack.group(1)), int(stack.group(2))
-    assert 64 <= own < total < load_board(BOARD).stack_bytes
+    own, used, reserved = (int(g) for g in stack.groups())
+    assert reserved == load_board(BOARD).stack_bytes and own < used < reserved
+    usage = {}
+    for su in (folder / "board" / "build").glob("cpf*.su"):
+        for line in su.read_text().splitlines():
+            where, size, _ = line.split("\t")
+            usage[where.rsplit(":", 1)[1]] = int(size)
+    chain = usage["cpf_controller"] + usage["cpf_call.isra"] + usage["cpf_gen_controller"]
+    assert chain <= own <= chain + 256, (own, chain)
 
 
 @needs_tools
@@ -329,6 +368,17 @@ def test_the_firmware_fails_on_a_changed_constant(package_copy):
     source.write_text(source.read_text().replace(TWO_PI, "6.2841853071795862e+00f", 1))
     run = make(package_copy, "qemu", timeout=120)
     assert run.returncode != 0 and run.stdout.rstrip().endswith("FAIL"), run.stdout
+    run = make(package_copy, "icount", timeout=300)  # the count does not hide a FAIL
+    assert run.returncode != 0 and "did not pass" in run.stderr, run
+
+
+@needs_tools
+def test_the_firmware_fails_on_a_gain_other_than_its_references(package_copy):
+    data = package_copy / "board" / "cpf_check_data.c"
+    data.write_text(mutate_gain(data.read_text(), 5, 2, 1.01))
+    run = make(package_copy, "qemu", timeout=120)
+    assert run.returncode != 0 and run.stdout.rstrip().endswith("FAIL"), run.stdout
+    assert "worst input 5 " in run.stdout
 
 
 @needs_tools
@@ -353,6 +403,9 @@ def test_the_reset_handler_uses_no_float_register(firmware):
     mnemonics = [parts[2].split()[0] for parts in body if len(parts) > 2]
     assert mnemonics and "dsb" in mnemonics and "isb" in mnemonics
     assert not [m for m in mnemonics if m.startswith("v")], mnemonics
+    calls = [parts[-1] for parts in body
+             if len(parts) > 2 and parts[2].split()[0] in ("bl", "blx")]
+    assert calls and all("<main>" in c or "<cpf_board_exit>" in c for c in calls), calls
 
 
 @needs_tools
@@ -408,3 +461,11 @@ def test_codegen_board_with_curves_exits_2_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "cpfkit codegen: error:" in err and "lines and circles" in err
     assert "Traceback" not in err and list(tmp_path.iterdir()) == []
+
+
+def test_codegen_board_in_double_notes_the_software_double(tmp_path, capsys):
+    from cpfkit.cli.main import main
+
+    assert main(["codegen", "--board", BOARD, "--out", str(tmp_path / "pkg")]) == 0
+    assert "software double" in capsys.readouterr().err
+    assert (tmp_path / "pkg" / "board" / "cpf_check_data.c").is_file()

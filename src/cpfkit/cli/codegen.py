@@ -4,14 +4,22 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from importlib import resources
 
-__all__ = ["BOARDS", "PRECISIONS", "register", "run"]
+__all__ = ["PRECISIONS", "board_choices", "register", "run"]
 
 #: ``--precision`` choices (those of :data:`cpfkit.codegen.package.PRECISIONS`; the library
 #: is imported only when the command runs, so that ``cpfkit --help`` stays fast).
 PRECISIONS = ("double", "float")
-#: ``--board`` choices (:func:`cpfkit.codegen.board.board_names`, for the same reason).
-BOARDS = ("mps2-an386",)
+
+
+def board_choices() -> tuple[str, ...]:
+    """``--board`` choices: the stems of the board descriptions ``cpfkit/codegen/boards/*.toml``
+    (:func:`cpfkit.codegen.board.board_names`, read here without importing the library)."""
+    folder = resources.files("cpfkit").joinpath("codegen", "boards")
+    return tuple(sorted(p.name[:-len(".toml")] for p in folder.iterdir()
+                        if p.name.endswith(".toml")))
 
 DESCRIPTION = """\
 Generate C99 code of the controller (Proposition 1 with the coordination law,
@@ -57,7 +65,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--precision", choices=PRECISIONS, default="double",
                    help="arithmetic of the generated code (default: double); float uses "
                         "float literals and sinf, cosf, atan2f, sqrtf, hypotf, ... throughout")
-    p.add_argument("--board", choices=BOARDS, default=None,
+    p.add_argument("--board", choices=board_choices(), default=None,
                    help="also write board/, a self-checking firmware of the controller for "
                         "this board, run by make -C DIR qemu (see above)")
     options.add_force(p)
@@ -77,6 +85,10 @@ def run(args: argparse.Namespace) -> int:
     with atomic_directory(args.out, force=args.force) as tmp:
         package = generate_package(scenario, args.precision, board=args.board)
         write_package(package, tmp)
+    if args.board and args.precision == "double":
+        print(f"cpfkit codegen: note: --board {args.board} with --precision double: on a "
+              "single-precision FPU (a Cortex-M4F's) the controller runs in software double; "
+              "--precision float uses the FPU", file=sys.stderr)
     report = {"out": str(args.out), "files": list(package.files), "bytes": package.size,
               "precision": package.precision, "law": law_options(package.law),
               "generator": package.generator, "input_sha256": package.input_hash,

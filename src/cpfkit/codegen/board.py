@@ -171,6 +171,12 @@ def parse_board(text: str, source: str = "<board>", expect_name: str | None = No
             raise bad(f"{key}.length", "> 0 and end within the 32-bit address space", length)
         regions[region] = MemoryRegion(origin, length)
     code, data = regions["code"], regions["data"]
+    table = 4 * (16 + interrupts)  # bytes of the vector table, at the start of the code
+    align = max(128, 1 << (table - 1).bit_length())
+    if code.origin % align:
+        raise bad("memory.code.origin", f"a multiple of {align} (VTOR aligns the "
+                  f"{table}-byte vector table to a power of two, at least 128)",
+                  f"{code.origin:#x}")
     if code.origin < data.origin + data.length and data.origin < code.origin + code.length:
         raise bad("memory.data", "disjoint from memory.code", f"{data.origin:#x}")
     if stack >= data.length:

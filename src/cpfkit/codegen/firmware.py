@@ -9,7 +9,8 @@
 - ``board.mk``, the ``make board``, ``make qemu`` and ``make icount`` targets that
   the package's Makefile includes;
 - and, from the package-data templates, the startup (vector table, reset handler
-  that enables the FPU first), the semihosting I/O, the harness
+  that enables the FPU first), the semihosting I/O, the markers and stack probe, the
+  harness
   ``cpf_board_check.c``, the instruction counter ``cpf_board_icount.awk`` and the
   size report ``cpf_board_size.awk``.
 
@@ -29,7 +30,8 @@ from cpfkit.symbolic.path_family import PathFamily
 __all__ = ["BOARD_FOLDER", "BOARD_TEMPLATES", "board_sources", "board_template_texts"]
 
 BOARD_FOLDER = "board"
-BOARD_TEMPLATES = ("cpf_board_io.h", "cpf_board_semihost.c", "cpf_board_startup.c",
+BOARD_TEMPLATES = ("cpf_board_io.h", "cpf_board_semihost.c", "cpf_board_probe.c",
+                   "cpf_board_startup.c",
                    "cpf_board_check.c", "cpf_board_icount.awk", "cpf_board_size.awk",
                    "board.mk")
 #: The system exceptions of an ARMv7-M vector table after its initial stack pointer.
@@ -98,6 +100,8 @@ def _board_header(board: Board) -> str:
         f"/* Vector table: the initial stack pointer, then {SYSTEM_HANDLERS} system "
         f"exceptions and {board.interrupts} interrupts. */\n"
         f"#define CPF_BOARD_HANDLER_COUNT {count}\n"
+        "/* The word the reset handler fills the reserved stack with (cpf_board_probe.c). */\n"
+        "#define CPF_BOARD_STACK_FILL 0xC5C5C5C5u\n"
         f"#define CPF_BOARD_HANDLERS(reset, fault) \\\n  {body}\n\n"
         "#endif /* CPF_BOARD_H */\n")
 

@@ -18,6 +18,10 @@
 #include <math.h>
 #include <stddef.h>
 
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "cpf_board_check.c tells NaN and infinity from numbers: build it without -ffast-math"
+#endif
+
 #include "cpf.h"
 #include "cpf_board.h"
 #include "cpf_board_io.h"
@@ -109,7 +113,7 @@ int main(void) {
   char line[640], *at;
   double worst[CPF_OUTPUTS] = {0.0, 0.0, 0.0}, worst_any = -1.0;
   long where[CPF_OUTPUTS] = {0, 0, 0}, worst_input = 0, k, failed_calls = 0;
-  long stack_before = cpf_board_stack_used(), stack_after;
+  long stack_call, stack_used, stack_reserved = cpf_board_stack_reserved();
   int j, pass;
   for (k = 0; k < CPF_CHECK_COUNT; ++k) {
     const cpf_check_case *c = &cpf_check_cases[k];
@@ -137,7 +141,8 @@ int main(void) {
       worst_input = k;
     }
   }
-  stack_after = cpf_board_stack_used();
+  stack_call = cpf_board_call_stack();
+  stack_used = cpf_board_stack_used();
   at = cpf_check_put_text(line, "cpf_board_check: " CPF_BOARD_NAME ", precision " CPF_CHECK_PRECISION
                 ", ");
   at = cpf_check_put_long(at, CPF_CHECK_COUNT);
@@ -177,15 +182,18 @@ int main(void) {
     cpf_check_put_text(at, "\n");
     cpf_board_write(line);
   }
-  if (stack_before >= 0) {
+  if (stack_reserved >= 0) {
     at = cpf_check_put_text(line, "stack: cpf_controller() used at most ");
-    at = cpf_check_put_long(at, stack_after - stack_before);
-    at = cpf_check_put_text(at, " bytes below its caller's frame (");
-    at = cpf_check_put_long(at, stack_after);
-    cpf_check_put_text(at, " bytes in all, with the harness)\n");
+    at = cpf_check_put_long(at, stack_call);
+    at = cpf_check_put_text(at, " bytes below its caller's stack pointer; the firmware ");
+    at = cpf_check_put_long(at, stack_used);
+    at = cpf_check_put_text(at, " of its ");
+    at = cpf_check_put_long(at, stack_reserved);
+    cpf_check_put_text(at, stack_used < stack_reserved ? " reserved\n"
+                                                       : " reserved: it may have overflowed\n");
     cpf_board_write(line);
   }
-  pass = failed_calls == 0;
+  pass = failed_calls == 0 && (stack_reserved < 0 || stack_used < stack_reserved);
   for (j = 0; j < CPF_OUTPUTS; ++j) pass = pass && worst[j] <= CPF_CHECK_BOUND;
   if (failed_calls) {
     at = cpf_check_put_text(line, "calls that did not return CPF_OK: ");

@@ -16,17 +16,22 @@ void cpf_board_write(const char *text);
 void cpf_board_exit(int status);
 
 /**
- * The most stack [bytes] used since reset, from the top of the stack down to the
- * deepest word written (the reset handler fills the reserved stack with a
- * pattern); -1 where it is not measured.
- */
-long cpf_board_stack_used(void);
-
-/**
  * Called just before and just after each timed call of cpf_controller(): an
- * instruction trace counts what runs between them (make icount).
+ * instruction trace counts what runs between them (make icount), and
+ * cpf_board_begin() notes the caller's stack pointer for cpf_board_call_stack().
  */
 void cpf_board_begin(void);
 void cpf_board_end(void);
+
+/**
+ * Stack [bytes], found by the pattern the reset handler fills the reserved stack
+ * with: the most used since reset (cpf_board_stack_used), the most used below the
+ * stack pointer of cpf_board_begin()'s caller, i.e. by the timed calls
+ * (cpf_board_call_stack), and the size reserved (cpf_board_stack_reserved).
+ * Each is -1 where it is not measured.
+ */
+long cpf_board_stack_used(void);
+long cpf_board_call_stack(void);
+long cpf_board_stack_reserved(void);
 
 #endif /* CPF_BOARD_IO_H */

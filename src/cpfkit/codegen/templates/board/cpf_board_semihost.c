@@ -27,11 +27,3 @@ void cpf_board_exit(int status) {
   for (;;) {
   }
 }
-
-__attribute__((noinline)) void cpf_board_begin(void) {
-  __asm__ volatile("" ::: "memory");
-}
-
-__attribute__((noinline)) void cpf_board_end(void) {
-  __asm__ volatile("" ::: "memory");
-}

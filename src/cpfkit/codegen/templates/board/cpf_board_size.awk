@@ -11,8 +11,18 @@
 }
 pending && NF == 3 && $1 ~ /^0x/ { add($2, $3) }
 { pending = 0 }
-function add(size, file) {
+# The map writes sizes in hexadecimal, which awk does not read as numbers.
+function hex(text,    k, digit, value) {
+  value = 0
+  for (k = 3; k <= length(text); ++k) {
+    digit = index("0123456789abcdef", tolower(substr(text, k, 1))) - 1
+    value = value * 16 + digit
+  }
+  return value
+}
+function add(text, file,    size) {
   pending = 0
+  size = hex(text)
   if (file ~ /cpf_gen\.o$|\/cpf\.o$/) controller += size
   else if (file ~ /libm\.a\(/) libm += size
   else if (file ~ /\.a\(/ || file ~ /\.a$/) libraries += size

@@ -8,7 +8,9 @@
  * stack with a pattern (for cpf_board_stack_used()) and calls main(); the status
  * main() returns ends the program. Every other exception and interrupt
  * goes to cpf_board_fault(), which reports the fault status registers and ends
- * the program with a failure: a fault never hangs a test.
+ * the program with a failure: a fault never hangs a test. board.mk builds this
+ * file with -fno-tree-loop-distribute-patterns, so that the loops stay loops and
+ * call no library function.
  */
 #include <stdint.h>
 
@@ -20,8 +22,6 @@ extern uint32_t cpf_board_data_load[], cpf_board_data_start[], cpf_board_data_en
 extern uint32_t cpf_board_bss_start[], cpf_board_bss_end[];
 extern uint32_t cpf_board_stack_bottom[], cpf_board_stack_top[];
 
-/* What the reserved stack is filled with at reset, to find how deep it was used. */
-#define CPF_BOARD_STACK_FILL 0xC5C5C5C5u
 /* Words left unfilled below the reset handler's stack pointer. */
 #define CPF_BOARD_STACK_SPARE 64
 
@@ -66,12 +66,6 @@ void cpf_board_reset(void) {
   cpf_board_exit(main());
   for (;;) {
   }
-}
-
-long cpf_board_stack_used(void) {
-  const uint32_t *at = cpf_board_stack_bottom;
-  while (at < cpf_board_stack_top && *at == CPF_BOARD_STACK_FILL) ++at;
-  return (long)((const char *)cpf_board_stack_top - (const char *)at);
 }
 
 static void cpf_board_hex(char *out, uint32_t value) {
