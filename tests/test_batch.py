@@ -241,6 +241,21 @@ SANITIZED = textwrap.dedent("""
         rc = lib.cpf_batch_run(kernel, ctypes.byref(fleet), 0.01, 50, d(arrays["states"]),
                                d(traj))
         assert rc == 0 and np.all(np.isfinite(traj))
+        n = int(data["n"])
+        outs = [np.empty((50, n, f, width)) for f in (3, 5, 2)]
+        flags = [np.empty((50, width), dtype=np.uint8) for _ in range(3)]
+        u = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte))
+        rc = lib.cpf_batch_outputs_checked(kernel, ctypes.byref(fleet), ctypes.c_long(50),
+                                           d(traj), *map(d, outs), ctypes.c_double(1e-3),
+                                           *map(u, flags))
+        assert rc == 0 and flags[0].all()
+        steps = [np.empty((49, 2, width)), np.empty((50, width), dtype=np.int64),
+                 np.empty((49, width), dtype=np.int64), np.empty((50, 2, width))]
+        q = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong))
+        rc = lib.cpf_batch_judge(kernel, ctypes.c_long(50), n, d(traj), *map(d, outs), 1,
+                                 ctypes.c_double(1e-12), ctypes.c_double(1e-9), d(steps[0]),
+                                 q(steps[1]), q(steps[2]), d(steps[3]))
+        assert rc == 0 and np.all(np.isfinite(steps[3]))
     print("clean")
 """)
 
@@ -290,3 +305,114 @@ def test_the_outputs_are_those_of_the_scalar_code(batch, kernel, build_cache):
                 assert np.array_equal(got, want)
             else:
                 assert np.max(np.abs(got - want) / np.maximum(np.abs(want), 1.0)) < 1e-12
+
+
+# ------------------------------------------------------------------ what check_batch reads
+def _lane_last(trajectory: np.ndarray) -> np.ndarray:
+    """(count, lanes, n, NX) samples as (count, n, NX, W), C-contiguous."""
+    return np.ascontiguousarray(np.moveaxis(trajectory, 1, -1))
+
+
+def _numpy_flags(states, control, diags, lyap, edges, mask, tolerance):
+    """The flags of ``cpf_batch_outputs_checked`` as numpy computes them (lane last)."""
+    finite = (np.all(np.isfinite(states), axis=(1, 2)) & np.all(np.isfinite(control), axis=(1, 2))
+              & np.all(np.isfinite(diags), axis=(1, 2)))
+    below = np.all(np.abs(diags[:, :, [0, 1, 2, 4], :]) < tolerance, axis=(1, 2))
+    xi = diags[:, :, 3, :]
+    links = np.abs(xi[:, edges[:, 0], :] - xi[:, edges[:, 1], :]) < tolerance
+    return (finite, np.all(np.isfinite(lyap), axis=(1, 2)),
+            below & np.all(links | (mask[None] == 0), axis=1))
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_the_checked_outputs_flag_what_numpy_flags(batch, kernel):
+    kernel = _kernel(batch, kernel)
+    width = WIDTHS[kernel]
+    scenario, fleets = _replicas(width, seed=8)
+    dropped = dataclasses.replace(scenario, graph=scenario.graph.without_edge(0))
+    fleets[1] = dataclasses.replace(dropped.fleet_data(), initial=fleets[1].initial)
+    states = _lane_last(batch.run(kernel, fleets, 300, trajectory=True)[1])
+    rng = np.random.default_rng(9)
+    for value in (np.nan, np.inf, -np.inf):  # samples that are not finite
+        at = tuple(rng.integers(0, size) for size in states.shape)
+        states[at] = value
+    prepared = batch.prepare(kernel, fleets)
+    count, n, _, _ = states.shape
+    control, diags, lyap = (np.empty((count, n, f, width)) for f in (3, 5, 2))
+    with np.errstate(all="ignore"):
+        batch.outputs_into(prepared, states, control, diags, lyap)
+    outputs = (control.copy(), diags.copy(), lyap.copy())
+    edges, mask = prepared.edges, prepared.mask
+    assert np.any(mask == 0)  # a lane without an edge of the union
+    xi = diags[:, :, 3, :]
+    at = tuple(np.argwhere(np.all(np.isfinite(diags), axis=(1, 2)))[0])  # a finite sample
+    largest = np.max(np.abs(diags[at[0], :, [0, 1, 2, 4], at[1]]))  # its largest error
+    link = abs(xi[200, edges[0, 0], 3] - xi[200, edges[0, 1], 3])
+    flags = {}
+    for tolerance in (largest, np.nextafter(largest, np.inf), link, 0.5, 1e3):
+        finite, finite_v, below = (np.empty((count, width), dtype=bool) for _ in range(3))
+        with np.errstate(all="ignore"):
+            batch.checked_outputs_into(prepared, states, control, diags, lyap, tolerance,
+                                       finite, finite_v, below)
+            want = _numpy_flags(states, control, diags, lyap, edges, mask, tolerance)
+        assert all(np.array_equal(a, b, equal_nan=True)
+                   for a, b in zip((control, diags, lyap), outputs, strict=True))
+        for got, expected in zip((finite, finite_v, below), want, strict=True):
+            assert np.array_equal(got, expected)
+        flags[tolerance] = below
+    # an error exactly at the tolerance is not below it, and one ulp above it is
+    assert not flags[largest][at] and flags[np.nextafter(largest, np.inf)][at]
+    assert flags[1e3].any() and not flags[0.5].all() and not finite.all() and finite.any()
+
+
+def _numpy_steps(states, control, diags, lyap, paper):
+    """What ``cpf_batch_judge`` gives, as ``run_check.judge_run`` computes it with numpy."""
+    from cpfkit.simulation.run_check import lyapunov_slack
+
+    v = states[:, :, 3]
+    sign = np.sign(v)
+    wraps = np.abs(np.diff(diags[:, :, 2], axis=0)) > np.pi
+    keep = (sign[1:] == sign[:-1]) & (sign[1:] != 0) & ~wraps
+    if paper:
+        keep &= np.sign(diags[1:, :, 1]) == np.sign(diags[:-1, :, 1])
+    rise = (lyap[1:] - lyap[:-1]) / lyapunov_slack(lyap[:-1])
+    rise = np.where(keep[:, :, None], np.where(np.isnan(rise), np.inf, rise), -np.inf)
+    a, b = v[:-1], v[1:]
+    crossings = np.concatenate([np.sum(sign[:1] == 0, axis=1),
+                                np.sum((sign[1:] != sign[:-1]) & ((b == 0) | (a != 0)), axis=1)])
+    peaks = np.abs(control[:, :, :2])
+    return (rise.max(axis=1), crossings, np.sum(wraps, axis=1),
+            np.where(np.isfinite(peaks), peaks, -np.inf).max(axis=1))
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("paper", [True, False])
+def test_the_judged_steps_are_numpys(batch, kernel, paper):
+    from cpfkit.simulation.run_check import LYAPUNOV_ATOL, LYAPUNOV_RTOL
+
+    kernel = _kernel(batch, kernel)
+    width = WIDTHS[kernel]
+    rng = np.random.default_rng(10)
+    count, n = 400, 3
+    states, control, diags, lyap = (rng.normal(size=(count, n, f, width)) for f in (7, 3, 5, 2))
+    odd = np.array([0.0, -0.0, np.nan, np.inf, -np.inf])
+    states[:, :, 3] = rng.choice([-1.0, 1.0, 0.0, -0.0, np.nan], size=(count, n, width),
+                                 p=[0.45, 0.45, 0.04, 0.03, 0.03]) * rng.uniform(0.1, 1, (
+                                     count, n, width))
+    diags[:, :, 2] *= 3.0  # some steps of psi_e over pi
+    diags[:, :, 1] = rng.choice([-1.0, 1.0, 0.0], size=(count, n, width)) * rng.random(
+        (count, n, width))
+    lyap = np.abs(lyap) * 1e-10  # rises around the slack
+    for a in (control, diags, lyap):
+        flat = a.reshape(-1)
+        flat[rng.integers(0, flat.size, 40)] = rng.choice(odd, 40)
+    lyap[5:7] = lyap[4]  # steps with no rise
+    got = batch.judge_steps(kernel, states, control, diags, lyap, paper, LYAPUNOV_ATOL,
+                            LYAPUNOV_RTOL)
+    with np.errstate(all="ignore"):
+        want = _numpy_steps(states, control, diags, lyap, paper)
+    for g, w in zip(got, want, strict=True):
+        assert g.shape == w.shape and np.array_equal(g, w)
+    rise, crossings, wraps, peaks = got
+    assert np.isinf(rise).any() and np.isfinite(rise).any() and crossings.any() and wraps.any()
+    assert np.isinf(peaks).any() or np.isfinite(peaks).all()

@@ -96,6 +96,21 @@ def test_the_replay_reproduces_a_run_with_its_kernel(build_cache):
     assert _strip(again) == _strip(record)
 
 
+def test_runs_whose_speeds_reverse_match_the_scalar_records(build_cache):
+    """Condition (17) violated: the speeds end far from their start, of the other sign.
+    Sample 0 must stay the start (the kernel advances its own copy), or the crossings and
+    the first step's V2 rise are counted from the final state."""
+    scenario = load_scenario(EXAMPLES / "violates17.toml")
+    scalar = run_batch(scenario, 2, range(4), str(build_cache), "scalar")
+    generic = run_batch(scenario, 2, range(4), str(build_cache), "generic")
+    assert all(r.crossings > 100 for _d, r in scalar)
+    assert [_strip(r) for _d, r in generic] == [_strip(r) for _d, r in scalar]
+    _draw, _record, trajectory = replay_run(scenario, 2, 0, build_cache, kernel="generic")
+    start = replay_run(scenario, 2, 0, build_cache, kernel="scalar")[2].states[0]
+    np.testing.assert_array_equal(trajectory.states[0], start)
+    assert not np.array_equal(trajectory.states[0], trajectory.states[-1])
+
+
 def test_auto_is_scalar_for_curves_and_a_lacking_kernel_is_refused(build_cache):
     curves = load_scenario(EXAMPLES / "figure_eight.toml")
     assert kernel_of(curves, "auto", str(build_cache)) == "scalar"

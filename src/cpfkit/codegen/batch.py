@@ -240,6 +240,53 @@ class BatchLibrary:
         if rc != 0:
             raise CodegenError(f"cpf_batch_outputs failed with code {rc}")
 
+    def checked_outputs_into(self, prepared: PreparedBatch, states: np.ndarray,
+                             control: np.ndarray, diagnostics: np.ndarray,
+                             lyapunov: np.ndarray, tolerance: float, finite: np.ndarray,
+                             finite_v: np.ndarray, below: np.ndarray) -> None:
+        """:meth:`outputs_into`, and per sample and lane (count, W): whether every state,
+        control and diagnostic is ``finite``, whether every V and V2 is (``finite_v``), and
+        whether every error (x_e, y_e, psi_e, eta; xi_i - xi_j over the lane's edges) is
+        ``below`` ``tolerance`` in absolute value (NaN is not); the flags C-contiguous bool."""
+        rc = self.lib.cpf_batch_outputs_checked(
+            prepared.kernel, ctypes.byref(prepared.fleet), states.shape[0], _ptr(states),
+            _ptr(control), _ptr(diagnostics), _ptr(lyapunov), float(tolerance),
+            *(_ptr(flags, ctypes.c_ubyte) for flags in (finite, finite_v, below)))
+        if rc != 0:
+            raise CodegenError(f"cpf_batch_outputs_checked failed with code {rc}")
+
+    def judge_steps(self, kernel: str, states: np.ndarray, control: np.ndarray,
+                    diagnostics: np.ndarray, lyapunov: np.ndarray, paper: bool, atol: float,
+                    rtol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What judges the runs of a batch, per step or sample and lane, over the robots
+        (``cpf_batch_judge``), at samples (count, n, fields, W) of ``kernel`` as
+        :meth:`outputs_into` gives them (C-contiguous float64).
+
+        Returns
+        -------
+        rise : ndarray (count - 1, 2, W)
+            The largest rise of V and V2 over the judged robots of each step, in units of
+            ``atol + rtol |V|`` (``-inf`` with none, ``inf`` for a NaN rise).
+        crossings : ndarray (count, W)
+            The robots with sign(v) = 0 at sample 0, then those crossing v = 0 per step.
+        wraps : ndarray (count - 1, W)
+            The robots whose psi_e steps by more than pi.
+        peaks : ndarray (count, 2, W)
+            The largest finite |F| and |N| of each sample (``-inf`` with none).
+        """
+        ident = self._kernel(kernel)
+        count, n, _, width = states.shape
+        rise, wraps = np.empty((count - 1, 2, width)), np.empty((count - 1, width), np.int64)
+        crossings, peaks = np.empty((count, width), np.int64), np.empty((count, 2, width))
+        rc = self.lib.cpf_batch_judge(ident, count, n, _ptr(states), _ptr(control),
+                                      _ptr(diagnostics), _ptr(lyapunov), int(paper),
+                                      float(atol), float(rtol), _ptr(rise),
+                                      _ptr(crossings, ctypes.c_longlong),
+                                      _ptr(wraps, ctypes.c_longlong), _ptr(peaks))
+        if rc != 0:
+            raise CodegenError(f"cpf_batch_judge failed with code {rc}")
+        return rise, crossings, wraps, peaks
+
     def run(self, kernel: str, fleets: Sequence[FleetData], steps: int,
             trajectory: bool = False, states: np.ndarray | None = None
             ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -336,5 +383,13 @@ def load_batch_library(law: PathFollowingLaw | None = None, family: PathFamily =
                                   *[ctypes.POINTER(ctypes.c_double)] * 6]
     lib.cpf_batch_outputs.argtypes = [ctypes.c_int, ctypes.POINTER(_Fleet), ctypes.c_long,
                                       *[ctypes.POINTER(ctypes.c_double)] * 4]
+    lib.cpf_batch_outputs_checked.argtypes = [
+        ctypes.c_int, ctypes.POINTER(_Fleet), ctypes.c_long,
+        *[ctypes.POINTER(ctypes.c_double)] * 4, ctypes.c_double,
+        *[ctypes.POINTER(ctypes.c_ubyte)] * 3]
+    lib.cpf_batch_judge.argtypes = [
+        ctypes.c_int, ctypes.c_long, ctypes.c_int, *[ctypes.POINTER(ctypes.c_double)] * 4,
+        ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.POINTER(ctypes.c_double),
+        *[ctypes.POINTER(ctypes.c_longlong)] * 2, ctypes.POINTER(ctypes.c_double)]
     return BatchLibrary(path, lib)
 

@@ -4,16 +4,18 @@ It does what :func:`~cpfkit.simulation.run_check.check_run` does for each run, o
 up to W runs at once: the replicas are advanced together by the batched kernel
 (:mod:`cpfkit.codegen.batch`) in chunks of
 :data:`~cpfkit.simulation.run_check.CHECK_INTERVAL`, their controls, errors, V and
-V2 come from one call per chunk, and each run stops on its own: a run that has held
-below the tolerance for T_hold, or diverged, stops counting, while the others go on
-(its lane is still computed, and ignored). The buffers keep the lane last, as the
-kernel does, so no chunk is copied between layouts. Each run is then judged by
-:func:`~cpfkit.simulation.run_check.judge_run` on its own samples, exactly as the
-scalar path judges it: the generic kernel gives the scalar records bit for bit.
+V2, and whether each sample is finite and below the tolerance, come from one call per
+chunk, and each run stops on its own: a run that has held below the tolerance for
+T_hold, or diverged, stops counting, while the others go on (its lane is still
+computed, and ignored). The buffers keep the lane last, as the kernel does, so no chunk
+is copied between layouts. The runs are then judged together (:func:`judge_lanes`),
+exactly as :func:`~cpfkit.simulation.run_check.judge_run` judges each on the scalar
+path: the generic kernel gives the scalar records bit for bit.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -25,11 +27,12 @@ import numpy as np
 from cpfkit.simulation.metrics import HOLD_RTOL, error_signals, held
 from cpfkit.simulation.run_check import (
     CHECK_INTERVAL,
+    LYAPUNOV_ATOL,
+    LYAPUNOV_RTOL,
     RunRecord,
     RunTrajectory,
     _peak,
     judge_run,
-    lyapunov_slack,
     outcome_of,
     prop2_covers,
     refined_rise,
@@ -40,32 +43,27 @@ from cpfkit.symbolic.robot import STATE_NAMES
 __all__ = ["check_batch"]
 
 _LOCAL = threading.local()
+#: Rows of a block that :func:`_reduce_rows` reduces at once.
+_BLOCK = 64
 
 
 def _buffers(samples: int, n: int, width: int) -> tuple[np.ndarray, ...]:
-    """States, controls, diagnostics, V and V2, and whether each sample's errors are below
-    the tolerance, of a batch, lane last, reused by this thread (as
-    :func:`~cpfkit.simulation.run_check.check_run` reuses its own)."""
+    """States, controls, diagnostics, V and V2 of a batch, lane last, and whether each sample
+    is finite, its V and V2 finite and its errors below the tolerance; reused by this thread
+    (as :func:`~cpfkit.simulation.run_check.check_run` reuses its own)."""
     key = (samples, n, width)
     if getattr(_LOCAL, "key", None) != key:
         _LOCAL.key = key
         _LOCAL.arrays = (*(np.empty((samples, n, f, width))
                            for f in (len(STATE_NAMES), 3, 5, 2)),
-                         np.empty((samples, width), dtype=bool))
+                         *(np.empty((samples, width), dtype=bool) for _ in range(3)))
     return _LOCAL.arrays
 
 
-def _below(diags: np.ndarray, edges: np.ndarray, mask: np.ndarray, tolerance: float
-           ) -> np.ndarray:
-    """(count, W): whether every error of each sample of each lane is below ``tolerance``,
-    as ``error_signals`` sees them (x_e, y_e, psi_e, eta; xi_i - xi_j over the lane's
-    edges); NaN is not below."""
-    own = np.all(np.abs(diags[:, :, [0, 1, 2, 4], :]) < tolerance, axis=(1, 2))
-    if edges.size == 0:
-        return own
-    xi = diags[:, :, 3, :]
-    links = np.abs(xi[:, edges[:, 0], :] - xi[:, edges[:, 1], :]) < tolerance
-    return own & np.all(links | (mask[None] == 0), axis=1)
+def _last(flags: np.ndarray) -> np.ndarray:
+    """Per column of ``flags`` (count, L), the index of its last True row (-1 with none)."""
+    last = flags.shape[0] - 1 - np.argmax(flags[::-1], axis=0)
+    return np.where(flags.any(axis=0), last, -1)
 
 
 def check_batch(scenarios: Sequence[Scenario], runs: Sequence[int], batch: Any, kernel: str,
@@ -101,12 +99,12 @@ def check_batch(scenarios: Sequence[Scenario], runs: Sequence[int], batch: Any, 
     spec = scenarios[0].campaign
     total, dt = fleets[0].steps, fleets[0].dt
     hold_steps = spec.hold_for(scenarios[0].duration) / dt * (1 - HOLD_RTOL)
-    states, controls, diags, lyap, below_all = _buffers(total + 1, n, width)
+    states, controls, diags, lyap, finite, finite_v, below = _buffers(total + 1, n, width)
     initial = np.stack([np.asarray(f.initial, dtype=float) for f in fleets])
     states[0] = np.moveaxis(np.concatenate([initial, np.repeat(initial[:1], width - lanes,
                                                                axis=0)]), 0, -1)
-    edges, mask = prepared.edges, prepared.mask  # the union of the lanes' graphs, masked
     chunk = max(1, round(CHECK_INTERVAL / dt))
+    rows = np.arange(chunk)[:, None]
     done = np.zeros(lanes, dtype=np.int64)
     last_above = np.full(lanes, -1)
     diverged = np.zeros(lanes, dtype=bool)
@@ -115,27 +113,22 @@ def check_batch(scenarios: Sequence[Scenario], runs: Sequence[int], batch: Any, 
     def outputs(lo: int, hi: int) -> None:
         """Outputs of samples lo..hi-1 of every lane; each active lane's stop and errors."""
         with np.errstate(all="ignore"):
-            batch.outputs_into(prepared, states[lo:hi], controls[lo:hi], diags[lo:hi],
-                               lyap[lo:hi])
-            finite = (np.all(np.isfinite(states[lo:hi]), axis=(1, 2))
-                      & np.all(np.isfinite(controls[lo:hi]), axis=(1, 2))
-                      & np.all(np.isfinite(diags[lo:hi]), axis=(1, 2)))
-            below = _below(diags[lo:hi], edges, mask, spec.tolerance)
-        below_all[lo:hi] = below
-        for k in np.flatnonzero(active):
-            ok = finite[:, k]
-            good = hi - lo if ok.all() else int(np.argmin(ok))
-            above = np.flatnonzero(~below[:good, k])
-            if above.size:
-                last_above[k] = lo + int(above[-1])
-            if lo > 0:
-                done[k] += good
-            if good < hi - lo:
-                diverged[k], active[k] = True, False
+            batch.checked_outputs_into(prepared, states[lo:hi], controls[lo:hi],
+                                       diags[lo:hi], lyap[lo:hi], spec.tolerance,
+                                       finite[lo:hi], finite_v[lo:hi], below[lo:hi])
+        count = hi - lo
+        ok = finite[lo:hi, :lanes]
+        good = np.where(ok.all(axis=0), count, np.argmin(ok, axis=0))  # finite samples
+        last = _last(~below[lo:hi, :lanes] & (rows[:count] < good))
+        last_above[:] = np.where(active & (last >= 0), lo + last, last_above)
+        if lo > 0:
+            done[:] += np.where(active, good, 0)
+        stopped = active & (good < count)
+        diverged[stopped], active[stopped] = True, False
 
     outputs(0, 1)
     step = 0
-    current = np.ascontiguousarray(states[0])
+    current = states[0].copy()  # the kernel advances it in place; sample 0 stays
     while step < total and active.any():
         m = min(chunk, total - step)
         with np.errstate(all="ignore"):
@@ -153,59 +146,50 @@ def check_batch(scenarios: Sequence[Scenario], runs: Sequence[int], batch: Any, 
                                  lyap[:end, :, :, k], bool(diverged[k]), start,
                                  keep_trajectory=True))
         return out
-    records = judge_lanes(scenarios, library, runs, states, controls, diags, lyap, below_all,
-                          done + 1, diverged, start)
+    records = judge_lanes(scenarios, batch, kernel, library, runs, states, controls, diags,
+                          lyap, below, finite_v, done + 1, diverged, start)
     return [(record, None) for record in records]
 
 
-def judge_lanes(scenarios: Sequence[Scenario], library: Any, runs: Sequence[int],
-                states: np.ndarray, controls: np.ndarray, diags: np.ndarray, lyap: np.ndarray,
-                below: np.ndarray, ends: np.ndarray, diverged: np.ndarray, start: float
-                ) -> list[RunRecord]:
+def judge_lanes(scenarios: Sequence[Scenario], batch: Any, kernel: str, library: Any,
+                runs: Sequence[int], states: np.ndarray, controls: np.ndarray,
+                diags: np.ndarray, lyap: np.ndarray, below: np.ndarray, finite_v: np.ndarray,
+                ends: np.ndarray, diverged: np.ndarray, start: float) -> list[RunRecord]:
     """:func:`~cpfkit.simulation.run_check.judge_run` for every lane at once.
 
-    The arrays are lane last, (samples, n, fields, W), and ``below`` (samples, W) says
-    whether every error of a sample is below the tolerance; lane k's run holds samples
-    0 .. ``ends[k]`` - 1. Every quantity is the one ``judge_run`` computes, by the same
-    floating-point operations on the same numbers (comparisons, maxima and counts), so
-    the records are the same bit for bit; the runs' own loops over robots, steps and
-    edges run over the lanes together.
+    The arrays are lane last, (samples, n, fields, W); ``below`` and ``finite_v``
+    (samples, W) say whether every error of a sample is below the tolerance and whether
+    its V and V2 are finite; lane k's run holds samples 0 .. ``ends[k]`` - 1. Every
+    quantity is the one ``judge_run`` computes, by the same floating-point operations on
+    the same numbers (comparisons, maxima and counts), so the records are the same bit
+    for bit: the runs' own loops over robots and edges are reduced per step in C
+    (:meth:`~cpfkit.codegen.batch.BatchLibrary.judge_steps`), and their loops over the
+    steps run over the lanes together, padding lanes included (they hold no sample).
     """
     lanes = len(scenarios)
     spec, dt = scenarios[0].campaign, scenarios[0].dt
     hold = spec.hold_for(scenarios[0].duration)
-    ends = np.array(ends[:lanes], dtype=np.int64)
+    size = int(np.max(ends[:lanes]))
+    stop = np.zeros(states.shape[-1], dtype=np.int64)
+    stop[:lanes] = ends[:lanes]
     diverged = np.array(diverged[:lanes], dtype=bool)
-    size = int(ends.max())
-    sl = (slice(0, size), Ellipsis, slice(0, lanes))
     samples = np.arange(size)[:, None]
-    with np.errstate(all="ignore"):
-        finite_v = np.all(np.isfinite(lyap[:size, :, :, :lanes]), axis=(1, 2)) | (
-            samples >= ends[None, :])
-        for k in np.flatnonzero(~np.all(finite_v, axis=0)):
-            ends[k], diverged[k] = max(1, int(np.argmin(finite_v[:, k]))), True
-        inside = samples < ends[None, :]                                   # (S, L)
-        steps = inside[1:] & inside[:-1] if size > 1 else np.zeros((0, lanes), dtype=bool)
-        v = states[sl][:, :, 3]                                            # (S, n, L)
-        psi_e, y_e = diags[sl][:, :, 2], diags[sl][:, :, 1]
-        sign = np.sign(v)
-        wraps = np.abs(np.diff(psi_e, axis=0)) > np.pi                     # (S-1, n, L)
-        keep = (sign[1:] == sign[:-1]) & (sign[1:] != 0) & ~wraps
-        if scenarios[0].law.sigma_kind == "paper":
-            keep &= np.sign(y_e[1:]) == np.sign(y_e[:-1])
-        keep &= steps[:, None, :]
-        v2_rise = _rises(lyap[sl][:, :, 1], keep)
-        v_rise = _rises(lyap[sl][:, :, 0], keep)
-        change = (sign[1:] != sign[:-1]) & steps[:, None, :]
-        a, b = v[:-1], v[1:]
-        crossings = (np.sum(sign[0] == 0, axis=0)
-                     + np.sum(change & ((b == 0) | (a != 0)), axis=(0, 1)))
-        wrap_count = np.sum(wraps & steps[:, None, :], axis=(0, 1))
-        peak_F = _peaks(controls[sl][:, :, 0], inside)
-        peak_N = _peaks(controls[sl][:, :, 1], inside)
+    bad_v = ~finite_v[:size] & (samples < stop)
+    for k in np.flatnonzero(_reduce_rows(np.logical_or, bad_v)):
+        stop[k], diverged[k] = max(1, int(np.argmax(bad_v[:, k]))), True
+    rise, crossing, wrap, peak = batch.judge_steps(
+        kernel, states[:size], controls[:size], diags[:size], lyap[:size],
+        scenarios[0].law.sigma_kind == "paper", LYAPUNOV_ATOL, LYAPUNOV_RTOL)
+    steps = samples[1:] < stop                                             # (S-1, W)
+    v_rise, v2_rise = (_reduce_rows(np.maximum, np.where(steps[:, None, :], rise, -np.inf))
+                       if size > 1 else np.full(rise.shape[1:], -np.inf))
+    crossings = crossing[0] + _reduce_rows(np.add, np.where(steps, crossing[1:], 0))
+    wrap_count = _reduce_rows(np.add, np.where(steps, wrap, 0))
+    best = _reduce_rows(np.maximum, np.where((samples < stop)[:, None, :], peak, -np.inf))
+    peak_F, peak_N = np.where(np.isfinite(best), best, 0.0)
     records = []
     for k in range(lanes):
-        end = int(ends[k])
+        end = int(stop[k])
         t_end = (end - 1) * dt
         above = ~below[:end, k]
         if bool(diverged[k]) or above[-1]:
@@ -233,22 +217,16 @@ def judge_lanes(scenarios: Sequence[Scenario], library: Any, runs: Sequence[int]
     return records
 
 
-def _rises(values: np.ndarray, keep: np.ndarray) -> np.ndarray:
-    """Per lane, the largest rise of ``values`` (S, n, L) over the ``keep`` steps, in units
-    of the slack (``-inf`` with no step), as ``run_check._monotone`` computes it."""
-    if values.shape[0] < 2:
-        return np.full(values.shape[-1], -np.inf)
-    rise = (values[1:] - values[:-1]) / lyapunov_slack(values[:-1])
-    rise = np.where(keep, np.where(np.isnan(rise), np.inf, rise), -np.inf)
-    return np.max(rise, axis=(0, 1))
-
-
-def _peaks(values: np.ndarray, inside: np.ndarray) -> np.ndarray:
-    """Per lane, the largest finite ``|value|`` over its samples (0 when there is none)."""
-    a = np.abs(values)
-    a = np.where(np.isfinite(a) & inside[:, None, :], a, -np.inf)
-    best = np.max(a, axis=(0, 1))
-    return np.where(np.isfinite(best), best, 0.0)
+def _reduce_rows(ufunc: np.ufunc, values: np.ndarray) -> np.ndarray:
+    """``ufunc.reduce`` of ``values`` (S, ...) over its first axis. By blocks of
+    :data:`_BLOCK` rows side by side, since numpy reduces short rows one at a time."""
+    rows = values.reshape(values.shape[0], math.prod(values.shape[1:]))
+    cut = rows.shape[0] - rows.shape[0] % _BLOCK
+    parts = [rows[cut:]]
+    if cut:
+        blocks = ufunc.reduce(rows[:cut].reshape(-1, _BLOCK * rows.shape[1]), axis=0)
+        parts.insert(0, blocks.reshape(_BLOCK, -1))
+    return ufunc.reduce(np.concatenate(parts), axis=0).reshape(values.shape[1:])
 
 
 def _final_error(diag: np.ndarray, scenario: Scenario) -> float:

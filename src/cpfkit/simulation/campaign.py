@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from cpfkit.errors import CpfkitError
-from cpfkit.simulation.montecarlo import RunDraw, draw_run, run_scenario
+from cpfkit.simulation.montecarlo import RunDraw, draw_run, draw_runs, run_scenario
 from cpfkit.simulation.run_check import FAILURES, OUTCOMES, RunRecord, check_run
 from cpfkit.simulation.scenario import Scenario
 from cpfkit.symbolic.control_law import PathFollowingLaw
@@ -243,7 +243,7 @@ def run_batch(scenario: Scenario, seed: int, ids: Sequence[int], cache: str | No
     draw depends on (seed, id) alone, and its lane never changes its numbers.
     """
     library = _library(scenario.law, scenario.family, cache)
-    draws = [draw_run(scenario, seed, k) for k in ids]
+    draws = draw_runs(scenario, seed, ids)
     if kernel == "scalar":
         return [(draw, check_run(run_scenario(scenario, draw), library, k)[0])
                 for draw, k in zip(draws, ids, strict=True)]

@@ -1,8 +1,8 @@
 """The random draws of a Monte Carlo campaign: run k's starts, gains and links from (seed, k).
 
 :func:`draw_run` draws one run from ``numpy.random.default_rng([seed, k])``
-alone, in this fixed order, so that a run's numbers never depend on which
-worker, batch or scheduler ran it:
+alone (:func:`draw_runs` many, each the same), in this fixed order, so that a run's
+numbers never depend on which worker, batch or scheduler ran it:
 
 1. for each robot i = 1..n: its abscissa ``s`` (uniform in ``abscissa``), its
    distance ``rho = D sqrt(u)`` and bearing ``theta`` from its path point
@@ -21,16 +21,17 @@ that is simulated, by the campaign and by ``--replay`` alike.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.graph.digraph import Digraph
-from cpfkit.simulation.scenario import ROBOT_STATE_KEYS, Robot, Scenario
+from cpfkit.simulation.scenario import ROBOT_STATE_KEYS, Scenario
 from cpfkit.symbolic.robot import ROBOT_GAIN_NAMES
 
-__all__ = ["RunDraw", "draw_run", "run_scenario"]
+__all__ = ["RunDraw", "draw_run", "draw_runs", "run_scenario"]
 
 
 @dataclass(frozen=True)
@@ -55,11 +56,6 @@ class RunDraw:
     dropped: tuple[tuple[int, int], ...]
 
 
-def _path_point(robot: Robot, s: float) -> tuple[float, float]:
-    x, y = robot.path.points(robot.path.parameter_at(s))
-    return float(x), float(y)
-
-
 def draw_run(scenario: Scenario, seed: int, run: int) -> RunDraw:
     """Draw run ``run`` of a campaign with ``seed`` on ``scenario`` (see the module).
 
@@ -72,29 +68,50 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> RunDraw:
     >>> len(a.initial), a.dropped
     (3, ())
     """
+    return draw_runs(scenario, seed, [run])[0]
+
+
+def draw_runs(scenario: Scenario, seed: int, runs: Sequence[int]) -> list[RunDraw]:
+    """:func:`draw_run` for each of ``runs``, with one evaluation of each robot's path for
+    all of them (the path points are elementwise, so each run's numbers are those it draws
+    alone)."""
     spec = scenario.campaign
-    rng = np.random.default_rng([seed, run])
-    initial = []
-    for robot in scenario.robots:
-        s = float(rng.uniform(*spec.abscissa))
-        rho = spec.distance * math.sqrt(float(rng.random()))
-        theta = 2 * math.pi * float(rng.random())
-        psi = math.pi - 2 * math.pi * float(rng.random())  # (-pi, pi]
-        v = float(rng.uniform(*spec.speed))
-        if spec.speed_sign == "both" and rng.random() < 0.5:
-            v = -v
-        r = float(rng.uniform(*spec.yaw_rate))
-        px, py = _path_point(robot, s)
-        initial.append((px + rho * math.cos(theta), py + rho * math.sin(theta), psi, v, r, s))
-    gains = {key: float(rng.uniform(*spec.gains[key]))
-             for key in ROBOT_GAIN_NAMES if key in spec.gains}
-    dropped: tuple[tuple[int, int], ...] = ()
-    if spec.link_drop > 0:
-        edges = scenario.graph.edge_list()
-        u = rng.random(len(edges))
-        dropped = tuple((int(i), int(j)) for (i, j), x in zip(edges, u, strict=True)
-                        if x < spec.link_drop)
-    return RunDraw(run=run, initial=tuple(initial), gains=gains, dropped=dropped)
+    polar, gains, dropped = [], [], []
+    for run in runs:
+        rng = np.random.default_rng([seed, run])
+        rows = []
+        for _robot in scenario.robots:
+            s = float(rng.uniform(*spec.abscissa))
+            rho = spec.distance * math.sqrt(float(rng.random()))
+            theta = 2 * math.pi * float(rng.random())
+            psi = math.pi - 2 * math.pi * float(rng.random())  # (-pi, pi]
+            v = float(rng.uniform(*spec.speed))
+            if spec.speed_sign == "both" and rng.random() < 0.5:
+                v = -v
+            rows.append((s, rho, theta, psi, v, float(rng.uniform(*spec.yaw_rate))))
+        polar.append(rows)
+        gains.append({key: float(rng.uniform(*spec.gains[key]))
+                      for key in ROBOT_GAIN_NAMES if key in spec.gains})
+        lost: tuple[tuple[int, int], ...] = ()
+        if spec.link_drop > 0:
+            edges = scenario.graph.edge_list()
+            u = rng.random(len(edges))
+            lost = tuple((int(i), int(j)) for (i, j), x in zip(edges, u, strict=True)
+                         if x < spec.link_drop)
+        dropped.append(lost)
+    points = [robot.path.points(np.array([robot.path.parameter_at(rows[i][0])
+                                          for rows in polar]))
+              for i, robot in enumerate(scenario.robots)]
+    draws = []
+    for k, run in enumerate(runs):
+        initial = []
+        for i, (s, rho, theta, psi, v, r) in enumerate(polar[k]):
+            px, py = float(points[i][0][k]), float(points[i][1][k])
+            initial.append((px + rho * math.cos(theta), py + rho * math.sin(theta), psi, v, r,
+                            s))
+        draws.append(RunDraw(run=run, initial=tuple(initial), gains=gains[k],
+                             dropped=dropped[k]))
+    return draws
 
 
 def run_scenario(scenario: Scenario, draw: RunDraw) -> Scenario:

@@ -279,10 +279,11 @@ def check_run(scenario: Scenario, library: Any, run: int = 0, *,
             controls[lo:hi], diags[lo:hi] = session.outputs(states[lo:hi])
         ok = _finite_rows(states[lo:hi], controls[lo:hi], diags[lo:hi])
         good = hi - lo if ok.all() else int(np.argmin(ok))
-        above = ~np.all(np.abs(error_signals(diags[lo:lo + good], edges)) < spec.tolerance,
-                        axis=1)
-        if above.any():
-            last_above = lo + int(np.flatnonzero(above)[-1])
+        if spec.early_stop:  # only the early stop reads the last sample above the tolerance
+            above = ~np.all(np.abs(error_signals(diags[lo:lo + good], edges)) < spec.tolerance,
+                            axis=1)
+            if above.any():
+                last_above = lo + int(np.flatnonzero(above)[-1])
         return good
 
     diverged = outputs(0, 1) < 1

@@ -6,7 +6,13 @@
 int cpf_batch_run_generic(const cpf_batch_fleet *f, double h, long steps, double *states,
                           double *trajectory);
 int cpf_batch_outputs_generic(const cpf_batch_fleet *f, long count, const double *states,
-                          double *control, double *diagnostics, double *lyapunov);
+                              double *control, double *diagnostics, double *lyapunov,
+                              double tolerance, unsigned char *finite, unsigned char *finite_v,
+                              unsigned char *below);
+int cpf_batch_judge_generic(long count, int n, const double *states, const double *control,
+                            const double *diagnostics, const double *lyapunov, int paper,
+                            double atol, double rtol, double *rise, long long *crossings,
+                            long long *wraps, double *peaks);
 int cpf_batch_rhs_generic(long count, const double *states, const double *paths,
                           const double *gains, const double *leader, const double *lxi,
                           double *rates);
@@ -14,14 +20,26 @@ int cpf_batch_rhs_generic(long count, const double *states, const double *paths,
 int cpf_batch_run_avx2(const cpf_batch_fleet *f, double h, long steps, double *states,
                        double *trajectory);
 int cpf_batch_outputs_avx2(const cpf_batch_fleet *f, long count, const double *states,
-                          double *control, double *diagnostics, double *lyapunov);
+                           double *control, double *diagnostics, double *lyapunov,
+                           double tolerance, unsigned char *finite, unsigned char *finite_v,
+                           unsigned char *below);
+int cpf_batch_judge_avx2(long count, int n, const double *states, const double *control,
+                         const double *diagnostics, const double *lyapunov, int paper,
+                         double atol, double rtol, double *rise, long long *crossings,
+                         long long *wraps, double *peaks);
 int cpf_batch_rhs_avx2(long count, const double *states, const double *paths,
                        const double *gains, const double *leader, const double *lxi,
                        double *rates);
 int cpf_batch_run_avx512(const cpf_batch_fleet *f, double h, long steps, double *states,
                          double *trajectory);
 int cpf_batch_outputs_avx512(const cpf_batch_fleet *f, long count, const double *states,
-                          double *control, double *diagnostics, double *lyapunov);
+                             double *control, double *diagnostics, double *lyapunov,
+                             double tolerance, unsigned char *finite, unsigned char *finite_v,
+                             unsigned char *below);
+int cpf_batch_judge_avx512(long count, int n, const double *states, const double *control,
+                           const double *diagnostics, const double *lyapunov, int paper,
+                           double atol, double rtol, double *rise, long long *crossings,
+                           long long *wraps, double *peaks);
 int cpf_batch_rhs_avx512(long count, const double *states, const double *paths,
                          const double *gains, const double *leader, const double *lxi,
                          double *rates);
@@ -78,18 +96,63 @@ int cpf_batch_rhs(int kernel, long count, const double *states, const double *pa
   }
 }
 
-int cpf_batch_outputs(int kernel, const cpf_batch_fleet *fleet, long count,
-                      const double *states, double *control, double *diagnostics,
-                      double *lyapunov) {
+static int outputs(int kernel, const cpf_batch_fleet *fleet, long count, const double *states,
+                   double *control, double *diagnostics, double *lyapunov, double tolerance,
+                   unsigned char *finite, unsigned char *finite_v, unsigned char *below) {
   if (!cpf_batch_supported(kernel)) return CPF_BATCH_EKERNEL;
   switch (kernel) {
 #if CPF_BATCH_X86
     case CPF_BATCH_AVX2:
-      return cpf_batch_outputs_avx2(fleet, count, states, control, diagnostics, lyapunov);
+      return cpf_batch_outputs_avx2(fleet, count, states, control, diagnostics, lyapunov,
+                                    tolerance, finite, finite_v, below);
     case CPF_BATCH_AVX512:
-      return cpf_batch_outputs_avx512(fleet, count, states, control, diagnostics, lyapunov);
+      return cpf_batch_outputs_avx512(fleet, count, states, control, diagnostics, lyapunov,
+                                      tolerance, finite, finite_v, below);
 #endif
     default:
-      return cpf_batch_outputs_generic(fleet, count, states, control, diagnostics, lyapunov);
+      return cpf_batch_outputs_generic(fleet, count, states, control, diagnostics, lyapunov,
+                                       tolerance, finite, finite_v, below);
+  }
+}
+
+int cpf_batch_outputs(int kernel, const cpf_batch_fleet *fleet, long count,
+                      const double *states, double *control, double *diagnostics,
+                      double *lyapunov) {
+  return outputs(kernel, fleet, count, states, control, diagnostics, lyapunov, 0.0, NULL, NULL,
+                 NULL);
+}
+
+int cpf_batch_outputs_checked(int kernel, const cpf_batch_fleet *fleet, long count,
+                              const double *states, double *control, double *diagnostics,
+                              double *lyapunov, double tolerance, unsigned char *finite,
+                              unsigned char *finite_v, unsigned char *below) {
+  if (!control || !diagnostics || !lyapunov || !finite || !finite_v || !below) {
+    return CPF_BATCH_EARG;
+  }
+  return outputs(kernel, fleet, count, states, control, diagnostics, lyapunov, tolerance,
+                 finite, finite_v, below);
+}
+
+int cpf_batch_judge(int kernel, long count, int n, const double *states, const double *control,
+                    const double *diagnostics, const double *lyapunov, int paper, double atol,
+                    double rtol, double *rise, long long *crossings, long long *wraps,
+                    double *peaks) {
+  if (!cpf_batch_supported(kernel)) return CPF_BATCH_EKERNEL;
+  if (count < 1 || n < 1 || !states || !control || !diagnostics || !lyapunov || !rise
+      || !crossings || !wraps || !peaks) {
+    return CPF_BATCH_EARG;
+  }
+  switch (kernel) {
+#if CPF_BATCH_X86
+    case CPF_BATCH_AVX2:
+      return cpf_batch_judge_avx2(count, n, states, control, diagnostics, lyapunov, paper,
+                                  atol, rtol, rise, crossings, wraps, peaks);
+    case CPF_BATCH_AVX512:
+      return cpf_batch_judge_avx512(count, n, states, control, diagnostics, lyapunov, paper,
+                                    atol, rtol, rise, crossings, wraps, peaks);
+#endif
+    default:
+      return cpf_batch_judge_generic(count, n, states, control, diagnostics, lyapunov, paper,
+                                     atol, rtol, rise, crossings, wraps, peaks);
   }
 }

@@ -48,5 +48,29 @@ int cpf_batch_rhs(int kernel, long count, const double *states, const double *pa
 int cpf_batch_outputs(int kernel, const cpf_batch_fleet *fleet, long count,
                       const double *states, double *control, double *diagnostics,
                       double *lyapunov);
+/* cpf_batch_outputs with all three outputs, and per sample and lane [count][W]:
+ * finite, 1 where every state, control and diagnostic of the sample is finite;
+ * finite_v, 1 where every V and V2 is; below, 1 where |x_e|, |y_e|, |psi_e| and |eta| of
+ * every robot and |xi_i - xi_j| of every edge of the lane are < tolerance (NaN is not). */
+int cpf_batch_outputs_checked(int kernel, const cpf_batch_fleet *fleet, long count,
+                              const double *states, double *control, double *diagnostics,
+                              double *lyapunov, double tolerance, unsigned char *finite,
+                              unsigned char *finite_v, unsigned char *below);
+
+/* What judges the runs of count samples of a batch (states, control, diagnostics and
+ * lyapunov as cpf_batch_outputs gives them), reduced over the robots per step (from
+ * sample c - 1 to c) and lane:
+ * rise [count-1][2][W], the largest rise of V and V2 from p to q, (q - p) / (atol + rtol |p|),
+ *   over the robots on which the step is judged (sign(v) the same and not 0, psi_e not
+ *   stepping by more than pi, and with paper sign(y_e) the same): -inf with none, inf for
+ *   a NaN rise;
+ * crossings [count][W], at sample 0 the robots with sign(v) = 0, then per step those whose
+ *   sign(v) changes with v from a to b, b = 0 or a != 0;
+ * wraps [count-1][W], the robots whose psi_e steps by more than pi;
+ * peaks [count][2][W], per sample the largest finite |F| and |N| (-inf with none). */
+int cpf_batch_judge(int kernel, long count, int n, const double *states, const double *control,
+                    const double *diagnostics, const double *lyapunov, int paper, double atol,
+                    double rtol, double *rise, long long *crossings, long long *wraps,
+                    double *peaks);
 
 #endif

@@ -37,6 +37,7 @@ static inline cpfv cpfv_ceil(cpfv x) {
 #define CPFV_RUN cpf_batch_run_avx512
 #define CPFV_RHS cpf_batch_rhs_avx512
 #define CPFV_OUT cpf_batch_outputs_avx512
+#define CPFV_JUDGE cpf_batch_judge_avx512
 #elif CPFV_ISA == 1
 #include <immintrin.h>
 #define CPFV_W 4
@@ -61,6 +62,7 @@ static inline cpfv cpfv_ceil(cpfv x) {
 #define CPFV_RUN cpf_batch_run_avx2
 #define CPFV_RHS cpf_batch_rhs_avx2
 #define CPFV_OUT cpf_batch_outputs_avx2
+#define CPFV_JUDGE cpf_batch_judge_avx2
 #else
 #define CPFV_W 4
 typedef double cpfv __attribute__((vector_size(32)));
@@ -82,6 +84,7 @@ static inline cpfv cpfv_hypot(cpfv x, cpfv y) {
 #define CPFV_RUN cpf_batch_run_generic
 #define CPFV_RHS cpf_batch_rhs_generic
 #define CPFV_OUT cpf_batch_outputs_generic
+#define CPFV_JUDGE cpf_batch_judge_generic
 #endif
 
 static inline cpfv cpfv_set(double x) {
@@ -207,10 +210,18 @@ int CPFV_RHS(long count, const double *states, const double *paths, const double
   return CPF_BATCH_OK;
 }
 
+/* Lanes of all ones where x is finite (its exponent is not all ones), 0 elsewhere. */
+static inline cpfm cpfv_finite(cpfv x) {
+  const cpfm exponent = (cpfm)cpfv_set(INFINITY);
+  return ((cpfm)x & exponent) != exponent;
+}
+
 int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double *control,
-             double *diagnostics, double *lyapunov) {
-  const int n = f ? f->n : 0, W = CPFV_W;
-  cpfv *st, *pv, *xi, *mask, g[7], l[2], lxi, u[3], d[5], v[2];
+             double *diagnostics, double *lyapunov, double tolerance, unsigned char *finite,
+             unsigned char *finite_v, unsigned char *below) {
+  const int n = f ? f->n : 0, W = CPFV_W, flags = finite && finite_v && below;
+  const cpfv tol = cpfv_set(tolerance), zero = cpfv_set(0.0);
+  cpfv *st, *pv, *xi, *mask, *xi_d, g[7], l[2], lxi, u[3], d[5], v[2];
   const cpfv *arg[5], *arg_xi[2];
   cpfv *res_c[2], *res_l[1], *out[1];
   void *block = NULL;
@@ -218,14 +229,15 @@ int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double 
   int i, j, e, nnz;
   if (!f || n < 1 || !states || count < 0 || !f->nbr_start) return CPF_BATCH_EARG;
   nnz = f->nbr_start[n];
-  if (posix_memalign(&block, 64, sizeof(cpfv) * ((size_t)n * (CPF_BATCH_NX + CPF_BATCH_NP + 1)
+  if (posix_memalign(&block, 64, sizeof(cpfv) * ((size_t)n * (CPF_BATCH_NX + CPF_BATCH_NP + 2)
                                                  + (size_t)nnz + 1)) != 0) {
     return CPF_BATCH_ENOMEM;
   }
   st = (cpfv *)block;
   pv = st + (size_t)n * CPF_BATCH_NX;
   xi = pv + (size_t)n * CPF_BATCH_NP;
-  mask = xi + n;
+  xi_d = xi + n;
+  mask = xi_d + n;
   for (i = 0; i < n * CPF_BATCH_NP; ++i) pv[i] = cpfv_load(f->paths + (size_t)i * W);
   for (j = 0; j < 7; ++j) g[j] = cpfv_load(f->gains + (size_t)j * W);
   for (j = 0; j < 2; ++j) l[j] = cpfv_load(f->leader + (size_t)j * W);
@@ -234,7 +246,11 @@ int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double 
   res_c[0] = u; res_c[1] = d; res_l[0] = v;
   for (c = 0; c < count; ++c) {
     const double *x = states + (size_t)c * (size_t)n * CPF_BATCH_NX * W;
-    for (i = 0; i < n * CPF_BATCH_NX; ++i) st[i] = cpfv_load(x + (size_t)i * W);
+    cpfm ok = zero == zero, ok_v = ok, low = ok;
+    for (i = 0; i < n * CPF_BATCH_NX; ++i) {
+      st[i] = cpfv_load(x + (size_t)i * W);
+      ok &= cpfv_finite(st[i]);
+    }
     for (i = 0; i < n; ++i) {
       out[0] = &xi[i];
       arg_xi[0] = st + (size_t)i * CPF_BATCH_NX; arg_xi[1] = pv + (size_t)i * CPF_BATCH_NP;
@@ -253,13 +269,93 @@ int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double 
         if (diagnostics) {
           for (j = 0; j < 5; ++j) cpfv_store(diagnostics + (row * 5 + j) * W, d[j]);
         }
+        if (flags) {  /* x_e, y_e, psi_e and eta below the tolerance; xi for the links */
+          for (j = 0; j < 3; ++j) ok &= cpfv_finite(u[j]);
+          for (j = 0; j < 5; ++j) ok &= cpfv_finite(d[j]);
+          low &= (cpfv_fabs(d[0]) < tol) & (cpfv_fabs(d[1]) < tol) & (cpfv_fabs(d[2]) < tol)
+                 & (cpfv_fabs(d[4]) < tol);
+          xi_d[i] = d[3];
+        }
       }
       if (lyapunov) {
         cpfv_lyapunov(arg, res_l);
         for (j = 0; j < 2; ++j) cpfv_store(lyapunov + (row * 2 + j) * W, v[j]);
+        ok_v &= cpfv_finite(v[0]) & cpfv_finite(v[1]);
+      }
+    }
+    if (flags) {  /* each lane's links: |xi_i - xi_j| below the tolerance, or no such edge */
+      for (i = 0; i < n; ++i) {
+        for (e = f->nbr_start[i]; e < f->nbr_start[i + 1]; ++e) {
+          low &= (cpfv_fabs(xi_d[i] - xi_d[f->nbr[e]]) < tol) | (mask[e] == zero);
+        }
+      }
+      for (j = 0; j < W; ++j) {
+        finite[(size_t)c * W + j] = ok[j] != 0;
+        finite_v[(size_t)c * W + j] = ok_v[j] != 0;
+        below[(size_t)c * W + j] = low[j] != 0;
       }
     }
   }
   free(block);
+  return CPF_BATCH_OK;
+}
+
+/* Lanes of x where m is set, of y elsewhere. */
+static inline cpfv cpfv_pick(cpfm m, cpfv x, cpfv y) {
+  return (cpfv)((m & (cpfm)x) | (~m & (cpfm)y));
+}
+
+int CPFV_JUDGE(long count, int n, const double *states, const double *control,
+               const double *diagnostics, const double *lyapunov, int paper, double atol,
+               double rtol, double *rise, long long *crossings, long long *wraps,
+               double *peaks) {
+  const int W = CPFV_W;
+  const cpfv zero = cpfv_set(0.0), inf = cpfv_set(INFINITY), none = cpfv_set(-INFINITY);
+  const cpfv pi = cpfv_set(3.14159265358979323846), a_tol = cpfv_set(atol);
+  const cpfv r_tol = cpfv_set(rtol);
+  long c;
+  int i, f;
+  for (c = 0; c < count; ++c) {
+    cpfv peak[2], up[2];
+    cpfm crossed = zero != zero, wrapped = crossed;  /* minus the count: a set lane is -1 */
+    peak[0] = peak[1] = up[0] = up[1] = none;
+    for (i = 0; i < n; ++i) {
+      const size_t now = (size_t)c * (size_t)n + (size_t)i;
+      const cpfv b = cpfv_load(states + (now * CPF_BATCH_NX + 3) * W), sign_b = cpfv_sign(b);
+      for (f = 0; f < 2; ++f) {
+        const cpfv a = cpfv_fabs(cpfv_load(control + (now * 3 + f) * W));
+        peak[f] = cpfv_pick((a < inf) & (a > peak[f]), a, peak[f]);
+      }
+      if (c == 0) {
+        crossed += sign_b == zero;
+      } else {
+        const size_t was = now - (size_t)n;
+        const cpfv a = cpfv_load(states + (was * CPF_BATCH_NX + 3) * W), sign_a = cpfv_sign(a);
+        const cpfm wrap = cpfv_fabs(cpfv_load(diagnostics + (now * 5 + 2) * W)
+                                    - cpfv_load(diagnostics + (was * 5 + 2) * W)) > pi;
+        cpfm keep = (sign_b == sign_a) & (sign_b != zero) & ~wrap;
+        if (paper) {
+          keep &= cpfv_sign(cpfv_load(diagnostics + (now * 5 + 1) * W))
+                  == cpfv_sign(cpfv_load(diagnostics + (was * 5 + 1) * W));
+        }
+        crossed += (sign_b != sign_a) & ((b == zero) | (a != zero));
+        wrapped += wrap;
+        for (f = 0; f < 2; ++f) {
+          const cpfv p = cpfv_load(lyapunov + (was * 2 + f) * W);
+          cpfv r = (cpfv_load(lyapunov + (now * 2 + f) * W) - p) / (a_tol + r_tol * cpfv_fabs(p));
+          r = cpfv_pick(r != r, inf, r);
+          up[f] = cpfv_pick(keep & (r > up[f]), r, up[f]);
+        }
+      }
+    }
+    crossed = -crossed;
+    memcpy(crossings + (size_t)c * W, &crossed, sizeof crossed);
+    for (f = 0; f < 2; ++f) cpfv_store(peaks + ((size_t)c * 2 + f) * W, peak[f]);
+    if (c > 0) {
+      wrapped = -wrapped;
+      memcpy(wraps + (size_t)(c - 1) * W, &wrapped, sizeof wrapped);
+      for (f = 0; f < 2; ++f) cpfv_store(rise + ((size_t)(c - 1) * 2 + f) * W, up[f]);
+    }
+  }
   return CPF_BATCH_OK;
 }
