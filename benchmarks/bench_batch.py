@@ -13,8 +13,9 @@ second on one core of:
 * ``generic``: the batch kernel in GCC vector extensions with libm per lane (W = 4);
 * ``avx2`` (W = 4) and ``avx512`` (W = 8): the batch kernel with libmvec,
 
-each over the same number of RK4 steps of the same fleet, median of the repeats. A
-kernel this CPU lacks is left out. Ratios are against ``scalar``.
+each over the same number of RK4 steps of the same fleet, the calls interleaved (one of
+each per repeat); rates are medians of the repeats, and ratios against ``scalar`` the
+medians of each repeat's own ratio. A kernel this CPU lacks is left out.
 
 With ``CPFKIT_BENCH_CAMPAIGN=RUNS`` it also times the default campaign end to end
 (``run_campaign`` on a LocalCluster of one worker per core, startup included), once
@@ -25,6 +26,7 @@ outcomes are the same.
 from __future__ import annotations
 
 import os
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -48,24 +50,31 @@ def _fleet(n: int):
 
 
 def _rates(batch, n: int, repeat: int) -> dict:
-    """Robot-steps/s of the scalar C and of each kernel for a fleet of n robots."""
+    """Robot-steps/s of the scalar C and of each kernel for a fleet of n robots.
+
+    The calls are interleaved, one of each per repeat, so that each repeat's ratios
+    compare timings taken moments apart; the rates are medians over the repeats, and
+    the ratios medians of the repeats' own ratios (paired, so that a slow spell of this
+    shared machine moves both sides of a ratio together)."""
     scenario = _fleet(n)
     fleet = scenario.fleet_data()
     steps = ROBOT_STEPS // n
     session = fleet_library(scenario.law, fleet.family).session(fleet)
     buffer = np.empty((steps, n, 7))
-
-    def scalar() -> None:
-        session.run(np.array(fleet.initial, dtype=float), steps, buffer)
-
-    rates = {"scalar": n * steps / median_time(scalar, repeat)}
+    calls = {"scalar": (lambda: session.run(np.array(fleet.initial, dtype=float), steps,
+                                            buffer), 1)}
     for kernel in batch.kernels():
         width = WIDTHS[kernel]
-        seconds = median_time(lambda k=kernel, w=width: batch.run(k, [fleet] * w, steps),
-                              repeat)
-        rates[kernel] = n * steps * width / seconds
-    return {"steps": steps, "robot_steps_per_s": rates,
-            "ratio": {k: v / rates["scalar"] for k, v in rates.items()}}
+        calls[kernel] = (lambda k=kernel, w=width: batch.run(k, [fleet] * w, steps), width)
+    times: dict[str, list[float]] = {k: [] for k in calls}
+    for _ in range(repeat):
+        for kernel, (call, _width) in calls.items():
+            times[kernel].append(median_time(call, 1))
+    rates = {k: n * steps * calls[k][1] / statistics.median(t) for k, t in times.items()}
+    ratio = {k: statistics.median(base * calls[k][1] / t
+                                  for base, t in zip(times["scalar"], times[k], strict=True))
+             for k in times}
+    return {"steps": steps, "robot_steps_per_s": rates, "ratio": ratio}
 
 
 def _campaign(runs: int) -> dict:
