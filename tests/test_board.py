@@ -121,9 +121,19 @@ def test_the_inputs_cover_the_ranges_and_the_edges(precision):
     assert cases.count == CHECK_COUNT >= 1000
     counts = np.bincount(cases.kind, minlength=len(KINDS))
     assert counts[0] == CHECK_COUNT // 2 and np.all(counts[1:] >= 100), counts
-    y_e = cases.state[:, 1] - cases.path[:, 1]  # rows of kind >= 1 lie on y = y0, h0 = 0
-    edge = cases.kind >= 1
+    y_e = cases.state[:, 1] - cases.path[:, 1]  # rows of kinds 1-5 lie on y = y0, h0 = 0
+    edge = (cases.kind >= 1) & (cases.kind <= 5)
     assert np.all(cases.path[edge, 2:] == (0.0, 0.0, 1.0))
+    far = cases.kind == 6  # lines of any heading, the robot off the target along the normal
+    from cpfkit.symbolic.robot import robot_functions
+
+    _, diag = robot_functions()["controller"].map(int(far.sum()))(
+        cases.state[far].T, cases.path[far].T, cases.gains[far].T, cases.leader[far].T,
+        cases.lxi[far][None])
+    diag = np.asarray(diag).T
+    assert np.all(cases.path[far, 3:] == (0.0, 1.0)) and np.ptp(cases.path[far, 2]) > 5
+    assert np.all((np.abs(diag[:, 1]) >= 100) & (np.abs(diag[:, 1]) <= 1000))
+    assert np.all(np.abs(diag[:, 0]) < 1e-3)
     assert np.all(y_e[cases.kind == 1] == 0.0)
     large = np.abs(y_e[(cases.kind == 3) | (cases.kind == 4)])
     assert large.min() >= 1e3 and large.max() >= 5e5 and large.max() <= 1e6

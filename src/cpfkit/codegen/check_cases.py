@@ -12,7 +12,14 @@ include the edges of the law:
 - ``psi_e = sigma``, where the law's (psi_e - sigma) quotient is 0/0 and takes its
   limit (exact in a double package; in a float one, psi is sigma rounded to float);
 - ``|y_e|`` from 1e3 to 1e6 m (the largest position, ``limits.MAX_LENGTH``), where
-  sigma saturates;
+  sigma saturates, on the heading-0 line, whose frame float computes exactly;
+- ``|y_e|`` from 1e2 to 1e3 m off lines of any heading. Farther out the float error of
+  s_dot grows with |y_e| (x - p_x is rounded to about 6e-8 of |y_e|, and the frame's
+  rotation does not cancel it): about 2e-4 up to 1e3 m, 1.2e-3 up to 1e4 m, 2e-2 up to
+  1e5 m and 0.18 up to 1e6 m relative to max(|s_dot|, 1), measured on random lines, which
+  is why the float bound is checked only to 1e3 m there. On a circle the heading of the
+  target, h0 + kappa s, adds its own rounding, times |y_e| (2.6e-3 at 537 m from a circle
+  of radius 0.57 m with |kappa s| = 25), so far rows are drawn on lines;
 - ``psi_e = +-pi``, the ends of the wrap to (-pi, pi]: the number of the package's
   precision nearest to pi from inside. Exactly at the wrap the law jumps (psi_e = pi
   and -pi are the same heading), and a float pi (3.14159274 > pi) is wrapped by the
@@ -56,8 +63,10 @@ RANGES = {"x, y": (-10.0, 10.0), "psi": (-10.0, 10.0), "v": (-2.0, 2.0), "r": (-
           "eps0": (0.05, 2.0), "v_L, v_L_dot": (-1.0, 1.0), "lxi": (-5.0, 5.0)}
 #: The kinds of input, in the order of :attr:`CheckCases.kind`.
 KINDS = ("random", "y_e = 0", "psi_e = sigma", "large |y_e|", "large |y_e|, psi_e = sigma",
-         "psi_e = +-pi, inside")
+         "psi_e = +-pi, inside", "|y_e| to 1e3 m, line of any heading")
 _LARGE = (3.0, math.log10(MAX_LENGTH))
+#: Decades of |y_e| of the rows off paths of any heading (see the module).
+_FAR = (2.0, 3.0)
 
 
 @dataclass(frozen=True)
@@ -124,16 +133,26 @@ def _draw(rng: np.random.Generator, count: int, law: PathFollowingLaw) -> dict[s
 def _edges(rng: np.random.Generator, inputs: dict[str, np.ndarray], rows: slice,
            law: PathFollowingLaw, rounded: Callable[[np.ndarray], np.ndarray],
            below_pi: float) -> np.ndarray:
-    """Put the rows on the line y = y0 with heading 0 (so y_e = y - y0 and psi_e = psi
-    exactly) and give them the edge kinds 1.. in turn; returns their kinds."""
+    """Give the rows the edge kinds 1.. in turn; returns their kinds. Kinds 1-5 lie on the
+    line y = y0 with heading 0 (so y_e = y - y0 and psi_e = psi exactly); kind 6 on a line
+    of its own heading, the robot at y_e along the normal of its target point."""
     state, path, gains = inputs["state"], inputs["path"], inputs["gains"]
     m = rows.stop - rows.start
     kinds = 1 + np.arange(m) % (len(KINDS) - 1)
-    path[rows, 2:] = (0.0, 0.0, 1.0)
+    far = np.flatnonzero(kinds == 6) + rows.start
+    path[far, 3:] = (0.0, 1.0)  # lines, of the heading h0 they drew
+    heading = path[far, 2]
+    px = path[far, 0] + state[far, 5] * np.cos(heading)
+    py = path[far, 1] + state[far, 5] * np.sin(heading)
+    offset = rng.choice([-1.0, 1.0], far.size) * 10.0 ** rng.uniform(*_FAR, far.size)
+    state[far, 0] = px - offset * np.sin(heading)
+    state[far, 1] = py + offset * np.cos(heading)
+    on_line = np.flatnonzero(kinds != 6) + rows.start
+    path[on_line, 2:] = (0.0, 0.0, 1.0)
     sign = rng.choice([-1.0, 1.0], m)
     y_e = np.select([kinds == 1, (kinds == 3) | (kinds == 4)],
                     [0.0, sign * 10.0 ** rng.uniform(*_LARGE, m)], rng.uniform(-3, 3, m))
-    state[rows, 1] = rounded(path[rows, 1] + y_e)
+    state[rows, 1] = np.where(kinds == 6, state[rows, 1], rounded(path[rows, 1] + y_e))
     y_e = state[rows, 1] - path[rows, 1]  # what the frame errors compute, in double
     sigma = evaluate(controller_function(law), x=state[rows, 0], y=state[rows, 1], psi=0.0,
                      v=state[rows, 3], r=0.0, s=state[rows, 5], x0=path[rows, 0],
