@@ -20,6 +20,7 @@ import pytest
 from cpfkit.codegen.batch import KERNELS, WIDTHS, batch_sources, load_batch_library
 from cpfkit.codegen.package import library_sources
 from cpfkit.codegen.vector import VectorCodegenError, vector_function, worker_body
+from cpfkit.errors import CodegenError
 from cpfkit.simulation.c_backend import fleet_library
 from cpfkit.simulation.scenario import default_scenario, load_scenario
 from cpfkit.symbolic.control_law import SmoothSigmaLaw
@@ -198,7 +199,23 @@ TRAPS = textwrap.dedent("""
     libm.fedisableexcept(traps)
     assert out.shape == (m, 7)
     assert np.all(np.isfinite(out)), "non-finite output"
-    print("no trap", out.size)
+    # a campaign's chunk: integrated, its outputs checked and its steps judged, all in C
+    from cpfkit.codegen.batch import WIDTHS
+    from cpfkit.simulation.scenario import default_scenario
+    fleet = default_scenario().fleet_data()
+    width, steps = WIDTHS[kernel], 400
+    prepared = lib.prepare(kernel, [fleet] * width)
+    current = np.ascontiguousarray(np.repeat(np.asarray(fleet.initial)[..., None], width, -1))
+    traj = np.empty((steps, fleet.n, 7, width))
+    outs = [np.empty((steps, fleet.n, f, width)) for f in (3, 5, 2)]
+    flags = [np.empty((steps, width), dtype=bool) for _ in range(3)]
+    libm.feenableexcept(traps)
+    lib.run_into(prepared, steps, current, traj)
+    lib.checked_outputs_into(prepared, traj, *outs, 1e-3, *flags)
+    judged = lib.judge_steps(kernel, traj, *outs, True, 1e-12, 1e-9)
+    libm.fedisableexcept(traps)
+    assert flags[0].all() and flags[1].all() and np.isfinite(judged[3]).all()
+    print("no trap", out.size, traj.size)
 """)
 
 
@@ -367,14 +384,12 @@ def test_the_checked_outputs_flag_what_numpy_flags(batch, kernel):
 
 def _numpy_steps(states, control, diags, lyap, paper):
     """What ``cpf_batch_judge`` gives, as ``run_check.judge_run`` computes it with numpy."""
-    from cpfkit.simulation.run_check import lyapunov_slack
+    from cpfkit.simulation.run_check import judged_steps, lyapunov_slack, psi_e_wraps
 
     v = states[:, :, 3]
     sign = np.sign(v)
-    wraps = np.abs(np.diff(diags[:, :, 2], axis=0)) > np.pi
-    keep = (sign[1:] == sign[:-1]) & (sign[1:] != 0) & ~wraps
-    if paper:
-        keep &= np.sign(diags[1:, :, 1]) == np.sign(diags[:-1, :, 1])
+    wraps = psi_e_wraps(diags[:, :, 2])
+    keep = judged_steps(v, diags[:, :, 2], diags[:, :, 1], paper)
     rise = (lyap[1:] - lyap[:-1]) / lyapunov_slack(lyap[:-1])
     rise = np.where(keep[:, :, None], np.where(np.isnan(rise), np.inf, rise), -np.inf)
     a, b = v[:-1], v[1:]
@@ -383,6 +398,18 @@ def _numpy_steps(states, control, diags, lyap, paper):
     peaks = np.abs(control[:, :, :2])
     return (rise.max(axis=1), crossings, np.sum(wraps, axis=1),
             np.where(np.isfinite(peaks), peaks, -np.inf).max(axis=1))
+
+
+def test_the_c_judging_refuses_arrays_of_another_shape(batch):
+    kernel = _kernel(batch, "generic")
+    width = WIDTHS[kernel]
+    arrays = [np.zeros((5, 2, f, width + 4)) for f in (7, 3, 5, 2)]
+    with pytest.raises(CodegenError, match=r"samples must have 4 lanes"):
+        batch.judge_steps(kernel, *arrays, True, 1e-12, 1e-9)
+    arrays = [np.zeros((5, 2, f, width)) for f in (7, 3, 5, 2)]
+    arrays[2] = np.zeros((5, 2, 5, 2 * width))[..., ::2]
+    with pytest.raises(CodegenError, match=r"diagnostics must be a C-contiguous float64"):
+        batch.judge_steps(kernel, *arrays, True, 1e-12, 1e-9)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
@@ -415,4 +442,4 @@ def test_the_judged_steps_are_numpys(batch, kernel, paper):
         assert g.shape == w.shape and np.array_equal(g, w)
     rise, crossings, wraps, peaks = got
     assert np.isinf(rise).any() and np.isfinite(rise).any() and crossings.any() and wraps.any()
-    assert np.isinf(peaks).any() or np.isfinite(peaks).all()
+    assert not np.isnan(peaks).any() and np.isfinite(peaks).any()

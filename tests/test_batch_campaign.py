@@ -111,6 +111,18 @@ def test_runs_whose_speeds_reverse_match_the_scalar_records(build_cache):
     assert not np.array_equal(trajectory.states[0], trajectory.states[-1])
 
 
+def test_runs_that_diverge_are_recorded_alike(build_cache):
+    """Condition (17) violated with a coarse step: some runs leave the floats, some at the
+    first sample of a chunk (which the scalar path once could not judge)."""
+    base = load_scenario(EXAMPLES / "violates17.toml").with_time(dt=0.6, duration=60.0)
+    scenario = dataclasses.replace(base, campaign=dataclasses.replace(
+        base.campaign, speed_sign="both"))
+    scalar = run_batch(scenario, 9, range(24), str(build_cache), "scalar")
+    generic = run_batch(scenario, 9, range(24), str(build_cache), "generic")
+    assert sum(r.outcome == "diverged" for _d, r in scalar) >= 3
+    assert [_strip(r) for _d, r in generic] == [_strip(r) for _d, r in scalar]
+
+
 def test_auto_is_scalar_for_curves_and_a_lacking_kernel_is_refused(build_cache):
     curves = load_scenario(EXAMPLES / "figure_eight.toml")
     assert kernel_of(curves, "auto", str(build_cache)) == "scalar"

@@ -126,6 +126,17 @@ def _ptr(array: np.ndarray, kind: Any = ctypes.c_double) -> Any:
     return array.ctypes.data_as(ctypes.POINTER(kind))
 
 
+def _require(name: str, array: np.ndarray, shape: tuple[int, ...], dtype: Any,
+             output: bool = True) -> None:
+    """``array`` as the C code reads (or, an ``output``, writes) it: this shape and dtype,
+    C-contiguous (and writable)."""
+    if (array.shape != shape or array.dtype != dtype or not array.flags.c_contiguous
+            or (output and not array.flags.writeable)):
+        raise CodegenError(f"{name} must be a{' writable' if output else ''} C-contiguous "
+                           f"{np.dtype(dtype)} array of shape {shape}, got {array.dtype} "
+                           f"{array.shape}")
+
+
 def _lanes(values: np.ndarray, width: int) -> np.ndarray:
     """``values`` (lanes, ...) as ``(..., width)`` contiguous: lane last, padded by lane 0."""
     lanes = values.shape[0]
@@ -248,6 +259,13 @@ class BatchLibrary:
         control and diagnostic is ``finite``, whether every V and V2 is (``finite_v``), and
         whether every error (x_e, y_e, psi_e, eta; xi_i - xi_j over the lane's edges) is
         ``below`` ``tolerance`` in absolute value (NaN is not); the flags C-contiguous bool."""
+        count, n, width = states.shape[0], prepared.n, prepared.width
+        _require("states", states, (count, n, NX, width), np.float64, output=False)
+        for name, array, fields in (("control", control, 3), ("diagnostics", diagnostics, 5),
+                                    ("lyapunov", lyapunov, 2)):
+            _require(name, array, (count, n, fields, width), np.float64)
+        for name, array in (("finite", finite), ("finite_v", finite_v), ("below", below)):
+            _require(name, array, (count, width), np.bool_)
         rc = self.lib.cpf_batch_outputs_checked(
             prepared.kernel, ctypes.byref(prepared.fleet), states.shape[0], _ptr(states),
             _ptr(control), _ptr(diagnostics), _ptr(lyapunov), float(tolerance),
@@ -276,6 +294,12 @@ class BatchLibrary:
         """
         ident = self._kernel(kernel)
         count, n, _, width = states.shape
+        if width != WIDTHS[kernel] or count < 1:
+            raise CodegenError(f"judge_steps: {kernel} samples must have {WIDTHS[kernel]} "
+                               f"lanes and at least one sample, got shape {states.shape}")
+        for name, array, fields in (("states", states, NX), ("control", control, 3),
+                                    ("diagnostics", diagnostics, 5), ("lyapunov", lyapunov, 2)):
+            _require(name, array, (count, n, fields, width), np.float64, output=False)
         rise, wraps = np.empty((count - 1, 2, width)), np.empty((count - 1, width), np.int64)
         crossings, peaks = np.empty((count, width), np.int64), np.empty((count, 2, width))
         rc = self.lib.cpf_batch_judge(ident, count, n, _ptr(states), _ptr(control),

@@ -53,7 +53,8 @@ def error_signals(diagnostics: np.ndarray, edges: Sequence[tuple[int, int]]) -> 
     [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.75]]
     """
     diagnostics = np.asarray(diagnostics)
-    own = diagnostics[:, :, [0, 1, 2, 4]].transpose(0, 2, 1).reshape(diagnostics.shape[0], -1)
+    count, n = diagnostics.shape[:2]
+    own = diagnostics[:, :, [0, 1, 2, 4]].transpose(0, 2, 1).reshape(count, 4 * n)
     xi = diagnostics[:, :, 3]
     if not edges:
         return own

@@ -21,7 +21,7 @@ that is simulated, by the campaign and by ``--replay`` alike.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -71,11 +71,12 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> RunDraw:
     return draw_runs(scenario, seed, [run])[0]
 
 
-def draw_runs(scenario: Scenario, seed: int, runs: Sequence[int]) -> list[RunDraw]:
+def draw_runs(scenario: Scenario, seed: int, runs: Iterable[int]) -> list[RunDraw]:
     """:func:`draw_run` for each of ``runs``, with one evaluation of each robot's path for
     all of them (the path points are elementwise, so each run's numbers are those it draws
     alone)."""
     spec = scenario.campaign
+    runs = list(runs)
     polar, gains, dropped = [], [], []
     for run in runs:
         rng = np.random.default_rng([seed, run])

@@ -219,7 +219,8 @@ static inline cpfm cpfv_finite(cpfv x) {
 int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double *control,
              double *diagnostics, double *lyapunov, double tolerance, unsigned char *finite,
              unsigned char *finite_v, unsigned char *below) {
-  const int n = f ? f->n : 0, W = CPFV_W, flags = finite && finite_v && below;
+  const int n = f ? f->n : 0, W = CPFV_W;
+  const int flags = control && diagnostics && lyapunov && finite && finite_v && below;
   const cpfv tol = cpfv_set(tolerance), zero = cpfv_set(0.0);
   cpfv *st, *pv, *xi, *mask, *xi_d, g[7], l[2], lxi, u[3], d[5], v[2];
   const cpfv *arg[5], *arg_xi[2];
