@@ -37,7 +37,8 @@ cpfkit, CasADi, the law and the sha256 of the inputs.
 --board mps2-an386 adds board/: a self-checking firmware for the board (a
 Cortex-M4F; use it with --precision float). Its harness calls cpf_controller()
 at 1200 fixed inputs (random ones on lines and circles, and the edges y_e = 0,
-psi_e = sigma, |y_e| up to 1e6 m, psi_e = +-pi) and compares F, N and s_dot
+psi_e = sigma, |y_e| up to 1e6 m on a heading-0 line and up to 1e3 m off lines
+of any heading, psi_e next to +-pi) and compares F, N and s_dot
 with the CasADi controller evaluated in double at the same inputs when the
 package was generated (embedded as constant arrays): error |c - ref| /
 max(|ref|, 1) against the bound 1e-3 (float) or 1e-12 (double); it prints the
