@@ -158,7 +158,8 @@ def _makefile(board: Board, template: str, precision: str) -> str:
     return template
 
 
-def board_sources(board: Board, cases: CheckCases, family: PathFamily) -> dict[str, str]:
+def board_sources(board: Board, cases: CheckCases, family: PathFamily,
+                  templates: dict[str, str]) -> dict[str, str]:
     """The files of ``board/`` (names relative to the package, ``board/...``), unbannered.
 
     Parameters
@@ -169,8 +170,9 @@ def board_sources(board: Board, cases: CheckCases, family: PathFamily) -> dict[s
         The inputs and references of the harness (their precision is the package's).
     family : PathFamily
         The paths' family of the package (the fields of ``cpf_path``).
+    templates : dict of str to str
+        :func:`board_template_texts`, as the package's hash read them.
     """
-    templates = board_template_texts()
     files = {name: text for name, text in templates.items() if name != "board.mk"}
     files["board.mk"] = _makefile(board, templates["board.mk"], cases.precision)
     files["cpf_board.ld"] = _linker_script(board)

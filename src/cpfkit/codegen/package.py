@@ -276,7 +276,8 @@ def _package(precision: Precision, fleet: FleetData | None, law: PathFollowingLa
     hashed = dict(sources)
     if board is not None:
         cases = check_cases(law, precision, family)
-        hashed.update({f"{BOARD_FOLDER}/{k}": v for k, v in board_template_texts().items()})
+        board_templates = board_template_texts()
+        hashed.update({f"{BOARD_FOLDER}/{k}": v for k, v in board_templates.items()})
     inputs = {"cpfkit": __version__, "casadi": ca.__version__, "precision": precision,
               "law": _law_key(law), "paths": family.describe(),
               "templates": {k: hashlib.sha256(v.encode()).hexdigest()
@@ -289,7 +290,7 @@ def _package(precision: Precision, fleet: FleetData | None, law: PathFollowingLa
     if fleet is not None:
         files.update(_scenario_sources(fleet, precision))
     if board is not None:
-        files.update(board_sources(board, cases, family))
+        files.update(board_sources(board, cases, family, board_templates))
         if "Makefile" in files:
             files["Makefile"] += (f"\n# The self-checking firmware for {board.name}: make board, "
                                   f"make qemu, make icount.\ninclude {BOARD_FOLDER}/board.mk\n")

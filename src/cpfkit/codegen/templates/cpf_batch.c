@@ -3,46 +3,26 @@
 
 #include "cpf_batch.h"
 
-int cpf_batch_run_generic(const cpf_batch_fleet *f, double h, long steps, double *states,
-                          double *trajectory);
-int cpf_batch_outputs_generic(const cpf_batch_fleet *f, long count, const double *states,
-                              double *control, double *diagnostics, double *lyapunov,
-                              double tolerance, unsigned char *finite, unsigned char *finite_v,
-                              unsigned char *below);
-int cpf_batch_judge_generic(long count, int n, const double *states, const double *control,
-                            const double *diagnostics, const double *lyapunov, int paper,
-                            double atol, double rtol, double *rise, long long *crossings,
-                            long long *wraps, double *peaks);
-int cpf_batch_rhs_generic(long count, const double *states, const double *paths,
-                          const double *gains, const double *leader, const double *lxi,
+/* The entry points of one instruction set's kernel (cpf_batch_kernel.c, CPFV_ISA). */
+#define CPF_BATCH_KERNEL(isa)                                                                \
+  int cpf_batch_run_##isa(const cpf_batch_fleet *f, double h, long steps, double *states,   \
+                          double *trajectory);                                             \
+  int cpf_batch_outputs_##isa(const cpf_batch_fleet *f, long count, const double *states,   \
+                              double *control, double *diagnostics, double *lyapunov,       \
+                              double tolerance, unsigned char *finite,                      \
+                              unsigned char *finite_v, unsigned char *below);               \
+  int cpf_batch_judge_##isa(long count, int n, const double *states, const double *control, \
+                            const double *diagnostics, const double *lyapunov, int paper,   \
+                            double atol, double rtol, double *rise, long long *crossings,   \
+                            long long *wraps, double *peaks);                               \
+  int cpf_batch_rhs_##isa(long count, const double *states, const double *paths,            \
+                          const double *gains, const double *leader, const double *lxi,     \
                           double *rates);
+
+CPF_BATCH_KERNEL(generic)
 #if CPF_BATCH_X86
-int cpf_batch_run_avx2(const cpf_batch_fleet *f, double h, long steps, double *states,
-                       double *trajectory);
-int cpf_batch_outputs_avx2(const cpf_batch_fleet *f, long count, const double *states,
-                           double *control, double *diagnostics, double *lyapunov,
-                           double tolerance, unsigned char *finite, unsigned char *finite_v,
-                           unsigned char *below);
-int cpf_batch_judge_avx2(long count, int n, const double *states, const double *control,
-                         const double *diagnostics, const double *lyapunov, int paper,
-                         double atol, double rtol, double *rise, long long *crossings,
-                         long long *wraps, double *peaks);
-int cpf_batch_rhs_avx2(long count, const double *states, const double *paths,
-                       const double *gains, const double *leader, const double *lxi,
-                       double *rates);
-int cpf_batch_run_avx512(const cpf_batch_fleet *f, double h, long steps, double *states,
-                         double *trajectory);
-int cpf_batch_outputs_avx512(const cpf_batch_fleet *f, long count, const double *states,
-                             double *control, double *diagnostics, double *lyapunov,
-                             double tolerance, unsigned char *finite, unsigned char *finite_v,
-                             unsigned char *below);
-int cpf_batch_judge_avx512(long count, int n, const double *states, const double *control,
-                           const double *diagnostics, const double *lyapunov, int paper,
-                           double atol, double rtol, double *rise, long long *crossings,
-                           long long *wraps, double *peaks);
-int cpf_batch_rhs_avx512(long count, const double *states, const double *paths,
-                         const double *gains, const double *leader, const double *lxi,
-                         double *rates);
+CPF_BATCH_KERNEL(avx2)
+CPF_BATCH_KERNEL(avx512)
 #endif
 
 int cpf_batch_supported(int kernel) {

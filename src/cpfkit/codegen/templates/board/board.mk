@@ -55,11 +55,9 @@ $(FIRMWARE): $(LIBRARY_OBJ) $(HARNESS_OBJ) board/cpf_board.ld
 	$(ARM_CC) $(BOARD_CPU) $(BOARD_CFLAGS) $(BOARD_LDFLAGS) -o $@ $(HARNESS_OBJ) \
 	  $(LIBRARY_OBJ) -lm
 
+# The library's sources are in the package's folder, the harness's in board/.
+vpath %.c board
 $(BOARD_BUILD)/%.o: %.c | board-arm-tools
-	@mkdir -p $(BOARD_BUILD)
-	$(ARM_CC) $(BOARD_CPU) $(BOARD_CFLAGS) $(BOARD_OBJ_FLAGS) -c -o $@ $<
-
-$(BOARD_BUILD)/%.o: board/%.c | board-arm-tools
 	@mkdir -p $(BOARD_BUILD)
 	$(ARM_CC) $(BOARD_CPU) $(BOARD_CFLAGS) $(BOARD_OBJ_FLAGS) -c -o $@ $<
 
