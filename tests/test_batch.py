@@ -9,6 +9,7 @@ its reason.
 from __future__ import annotations
 
 import dataclasses
+import re
 import subprocess
 import sys
 import textwrap
@@ -17,13 +18,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpfkit.codegen.batch import KERNELS, WIDTHS, batch_sources, load_batch_library
+from cpfkit.codegen.batch import FIXED_INPUTS, KERNELS, WIDTHS, batch_sources, load_batch_library
 from cpfkit.codegen.package import library_sources
-from cpfkit.codegen.vector import VectorCodegenError, vector_function, worker_body
+from cpfkit.codegen.vector import (
+    VectorCodegenError,
+    hoisted,
+    interleaved_function,
+    translate,
+    vector_function,
+    worker_body,
+)
 from cpfkit.errors import CodegenError
 from cpfkit.simulation.c_backend import fleet_library
-from cpfkit.simulation.scenario import default_scenario, load_scenario
+from cpfkit.simulation.scenario import Robot, Scenario, default_scenario, load_scenario
 from cpfkit.symbolic.control_law import SmoothSigmaLaw
+from cpfkit.symbolic.path import Circle, Line
 from cpfkit.symbolic.path_family import CurveFamily
 
 STEPS = 1500
@@ -130,6 +139,70 @@ def test_each_lane_runs_its_own_graph(batch, build_cache):
     reference = np.concatenate([_scalar(scenario, [fleets[0]], 400, build_cache),
                                 _scalar(dropped, [fleets[1]], 400, build_cache)])
     assert np.array_equal(batch.run("generic", fleets[:2], 400)[0], reference)
+
+
+def _mixed_fleet(n: int, seed: int):
+    """n robots on lines and circles, a directed ring (none for n = 1), random starts."""
+    rng = np.random.default_rng(seed)
+    paths = [Line(point=(0.0, 1.5 * i), heading=0.3 * i) if i % 2 else
+             Circle(radius=2.0 + 0.3 * i) for i in range(n)]
+    robots = [Robot(paths[i], x=float(rng.normal()), y=float(rng.normal()) - 3.0,
+                    psi=float(rng.uniform(-np.pi, np.pi)), v=float(rng.uniform(0.05, 0.6)))
+              for i in range(n)]
+    edges = [[i + 1, (i + 1) % n + 1] for i in range(n)] if n > 1 else []
+    return Scenario(robots, edges, duration=10.0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 4, 5, 7, 8])
+def test_every_grouping_of_the_robots_gives_the_scalar_numbers(batch, build_cache, n):
+    """The closed loops run interleaved in groups of 2 or 3 robots, the last group of 1
+    to 4 split as the kernel does (n = 1: one; 2; 4: 2 + 2; 5: 2 + 3 or 3 + 2; 7 and 8:
+    both group sizes, each kernel its own): every robot gets the numbers of the scalar
+    code, bit for bit in the generic kernel."""
+    scenario = _mixed_fleet(n, seed=n)
+    _scenario, fleets = _replicas(8, seed=10 + n, scenario=scenario)
+    reference = _scalar(scenario, fleets, 400, build_cache)
+    for kernel in batch.kernels():
+        width = WIDTHS[kernel]
+        got = np.concatenate([batch.run(kernel, fleets[k:k + width], 400)[0]
+                              for k in range(0, 8, width)])
+        if kernel == "generic":
+            assert np.array_equal(got, reference)
+        else:
+            relative = np.abs(got - reference) / np.maximum(np.abs(reference), 1.0)
+            assert np.all(np.isfinite(got)) and relative.max() < 1e-12, kernel
+
+
+def test_only_what_a_robots_path_gains_and_leader_give_is_hoisted():
+    """The fixed part of each Function reads the path, gains and leader alone (never
+    the state or (L xi)_i), and the rest reads it from arg[5]; the closed loop's fixed
+    part holds at least its one sqrt of gains alone, sqrt(1 + k2)."""
+    code = library_sources().files["cpf_gen.c"]
+    for name in ("rhs", "controller", "lyapunov"):
+        body = translate(worker_body(code, f"cpf_gen_{name}"), name)
+        pre, main, count = hoisted(body, FIXED_INPUTS, 5)
+        pre_text, main_text = "\n".join(pre.statements), "\n".join(main.statements)
+        assert count > 0 and "arg[0]" not in pre_text and "arg[4]" not in pre_text
+        assert {f"res[0][{k}]=" for k in range(count)} <= {s.split("=")[0] + "=" for s in
+                                                           pre.statements}
+        assert f"arg[5][{count - 1}]" in main_text and f"arg[5][{count}]" not in main_text
+        assert len(main.statements) < len(body.statements)
+        if name == "rhs":
+            assert "cpfv_sqrt" in pre_text
+
+
+def test_interleaving_keeps_each_bodys_statements_in_order():
+    code = library_sources().files["cpf_gen.c"]
+    rhs = translate(worker_body(code, "cpf_gen_rhs"), "rhs")
+    lyapunov = translate(worker_body(code, "cpf_gen_lyapunov"), "lyapunov")
+    text = interleaved_function([rhs, lyapunov, rhs], "v")
+    lines = [line.strip() for line in text.splitlines()[1:-1]]
+    for q, body in enumerate((rhs, lyapunov, rhs)):
+        own = [line for line in lines if re.search(rf"\b(arg|res|a\d+)_{q}\b", line)
+               and not line.startswith("cpfv ")]
+        assert len(own) == sum(not s.startswith("cpfv ") for s in body.statements)
+        assert [re.sub(rf"_{q}\b", "", line) for line in own] == \
+            [s for s in body.statements if not s.startswith("cpfv ")]
 
 
 def test_the_smooth_sigma_has_its_own_vector_code(build_cache):

@@ -19,15 +19,29 @@ Any other statement (another maths function, a call to another Function, a loop)
 is refused with :class:`VectorCodegenError`, naming it: the scalar kernel then
 serves that fleet. Nothing here is written by hand per law: the vector code of
 the paper's and of the smooth sigma come from their own CasADi code.
+
+:func:`hoisted` splits a body into what a robot's path, gains and leader alone
+give (computed once per kernel call) and the rest, which reads those values.
+:func:`interleaved_function` merges several such bodies into one function,
+statement by statement, each with its own variables and its own ``arg``/``res``
+(the closed loops of two or three robots of one stage, or a robot's controller and
+Lyapunov functions): every statement is the same as alone, so every lane's numbers
+are too, but the core now has independent chains of dependent operations to
+overlap, across the calls to libmvec that make each body's chain wait.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
 
 from cpfkit.errors import CodegenError
 
-__all__ = ["MAPPED_FUNCTIONS", "VectorCodegenError", "vector_function", "worker_body"]
+__all__ = ["MAPPED_FUNCTIONS", "VectorBody", "VectorCodegenError", "function_text", "hoisted",
+           "interleaved_function", "translate", "vector_function", "worker_body"]
 
 
 class VectorCodegenError(CodegenError):
@@ -113,6 +127,49 @@ def _statement(line: str) -> str | None:
     return ""
 
 
+@dataclass(frozen=True)
+class VectorBody:
+    """The vector statements of one CasADi worker, as :func:`translate` gives them:
+    declarations (``cpfv a0, a1;``) and one assignment per statement."""
+
+    name: str
+    statements: tuple[str, ...]
+
+    @property
+    def variables(self) -> list[str]:
+        """The declared variables."""
+        return [v for s in self.statements if s.startswith("cpfv ")
+                for v in s[5:-1].split(", ")]
+
+
+def translate(lines: list[str], name: str) -> VectorBody:
+    """The vector statements of CasADi ``lines`` (see :func:`vector_function`).
+
+    Raises
+    ------
+    VectorCodegenError
+        Naming the first statement with no vector form.
+    """
+    out = []
+    for k, line in enumerate(lines, start=1):
+        statement = _statement(line)
+        if statement is None:
+            continue
+        if not statement:
+            mapped = ", ".join(sorted([*MAPPED_FUNCTIONS, *_BINARY_FUNCTIONS]))
+            raise VectorCodegenError(f"{name}, statement {k}: {line!r} has no vector form "
+                                     f"(mapped: + - * /, comparisons, ! && ||, ?:, {mapped})")
+        out.append(statement)
+    return VectorBody(name, tuple(out))
+
+
+def function_text(body: VectorBody, name: str) -> str:
+    """C of ``static void name(const cpfv *const *arg, cpfv *const *res)`` running ``body``."""
+    text = "".join(f"\n  {statement}" for statement in body.statements)
+    unused = "".join(f"\n  (void){p};" for p in ("arg", "res") if f"{p}[" not in text)
+    return f"static void {name}(const cpfv *const *arg, cpfv *const *res) {{{unused}{text}\n}}"
+
+
 def vector_function(lines: list[str], name: str) -> str:
     """C of ``static void name(const cpfv *const *arg, cpfv *const *res)`` from CasADi lines.
 
@@ -139,15 +196,171 @@ def vector_function(lines: list[str], name: str) -> str:
 form (mapped: + - * /, comparisons, ! && ||, ?:, atan2, casadi_fabs, casadi_hypot, casadi_sign, \
 casadi_sq, ceil, cos, fabs, hypot, sin, sqrt)
     """
-    out = [f"static void {name}(const cpfv *const *arg, cpfv *const *res) {{"]
-    for k, line in enumerate(lines, start=1):
-        statement = _statement(line)
-        if statement is None:
+    return function_text(translate(lines, name), name)
+
+
+_ASSIGNMENT = re.compile(r"([^=]+)=(.*);")
+_ARG_READ = re.compile(r"arg\[(\d+)\]\[(\d+)\]")
+
+
+def hoisted(body: VectorBody, fixed: Collection[int], slot: int
+            ) -> tuple[VectorBody, VectorBody, int]:
+    """``body`` split into what depends on the inputs ``fixed`` alone, and the rest.
+
+    A statement is *fixed* when every value it reads comes from the inputs ``fixed``
+    (a robot's path, gains and leader speed, the same at every step of a run) or from
+    literals, and at least one from those inputs. Returns ``(pre, main, count)``:
+
+    * ``pre`` runs the fixed statements (and the literals they use) and writes each
+      fixed value that the rest reads to ``res[0][k]``, ``k < count``;
+    * ``main`` runs every other statement in its order, reading those values from
+      ``arg[slot][k]`` (and an input it reads unchanged from its input).
+
+    Both leave out what no output of theirs reads.
+
+    Every statement is the one of ``body``, on the same operands: ``pre`` then
+    ``main`` computes bit for bit what ``body`` does, with the fixed part done once
+    per run instead of at every stage of every step (loop-invariant code motion,
+    which the compiler cannot do across the kernel's calls).
+
+    Examples
+    --------
+    >>> body = translate(["casadi_real a0, a1;", "a0=arg[1][0];", "a0=sqrt(a0);",
+    ...                   "a1=arg[0][0];", "a1=(a1*a0);", "res[0][0]=a1;"], "demo")
+    >>> pre, main, count = hoisted(body, (1,), 2)
+    >>> print(function_text(pre, "demo_fixed"))
+    static void demo_fixed(const cpfv *const *arg, cpfv *const *res) {
+      cpfv a0;
+      a0=arg[1][0];
+      a0=cpfv_sqrt(a0);
+      res[0][0]=a0;
+    }
+    >>> print(function_text(main, "demo"))
+    static void demo(const cpfv *const *arg, cpfv *const *res) {
+      cpfv a1;
+      a1=arg[0][0];
+      a1=(a1*arg[2][0]);
+      res[0][0]=a1;
+    }
+    """
+    names = body.variables
+    read = re.compile(rf"\b({'|'.join(sorted(names, key=len, reverse=True))})\b") if names \
+        else None
+    # per variable, what its current value is: ("var",), ("literal",), ("input", "arg[i][j]")
+    # for a fixed input read unchanged, or ("fixed", index of its statement)
+    value: dict[str, tuple[Any, ...]] = {}
+    slots: dict[int, int] = {}
+    pre: list[tuple[int, str]] = []
+    main: list[str] = []
+    for index, statement in enumerate(body.statements):
+        if statement.startswith("cpfv "):
+            pre.append((index, statement))
+            main.append(statement)
             continue
-        if not statement:
-            mapped = ", ".join(sorted([*MAPPED_FUNCTIONS, *_BINARY_FUNCTIONS]))
-            raise VectorCodegenError(f"{name}, statement {k}: {line!r} has no vector form "
-                                     f"(mapped: + - * /, comparisons, ! && ||, ?:, {mapped})")
-        out.append(f"  {statement}")
-    out.append("}")
-    return "\n".join(out)
+        m = _ASSIGNMENT.fullmatch(statement)
+        assert m is not None, statement  # translate() writes only assignments
+        target, source = m.groups()
+        reads = read.findall(source) if read else []
+        kinds = {value[r][0] for r in reads}
+        if (arg := _ARG_READ.fullmatch(source)) is not None:
+            kind: tuple[Any, ...] = ("input", source) if int(arg.group(1)) in fixed else ("var",)
+        elif "var" in kinds or target.startswith("res["):
+            kind = ("var",)
+        elif kinds & {"input", "fixed"}:
+            kind = ("fixed", index)
+        else:
+            kind = ("literal",)
+        if kind[0] == "var":
+            def operand(match: re.Match[str]) -> str:
+                held = value[match.group(1)]
+                if held[0] == "input":
+                    return held[1]
+                if held[0] == "fixed":
+                    return f"arg[{slot}][{slots.setdefault(held[1], len(slots))}]"
+                return match.group(1)
+            main.append(f"{target}={read.sub(operand, source) if read else source};")
+        else:
+            pre.append((index, statement))
+            if kind[0] == "literal":
+                main.append(statement)
+        if not target.startswith("res["):
+            value[target] = kind
+    stores = {index: f"res[0][{k}]={body.statements[index].split('=', 1)[0]};"
+              for index, k in slots.items()}
+    pre_statements = [s for index, statement in pre
+                      for s in (statement, stores.get(index)) if s is not None]
+    return (_pruned(VectorBody(f"{body.name}_fixed", tuple(pre_statements))),
+            _pruned(VectorBody(body.name, tuple(main))), len(slots))
+
+
+def _pruned(body: VectorBody) -> VectorBody:
+    """``body`` without the statements whose values no output reads, and declaring just
+    the variables the rest uses."""
+    names = body.variables
+    read = re.compile(rf"\b({'|'.join(sorted(names, key=len, reverse=True))})\b") if names \
+        else None
+    live: set[str] = set()
+    kept: list[str] = []
+    for statement in reversed([s for s in body.statements if not s.startswith("cpfv ")]):
+        target, source = statement[:-1].split("=", 1)
+        if target.startswith("res[") or target in live:
+            live.discard(target)
+            live.update(read.findall(source) if read else [])
+            kept.append(statement)
+    kept.reverse()
+    used = [v for v in names if any(re.search(rf"\b{v}\b", s) for s in kept)]
+    declaration = (f"cpfv {', '.join(used)};",) if used else ()
+    return VectorBody(body.name, declaration + tuple(kept))
+
+
+def _renamed(body: VectorBody, q: int) -> list[str]:
+    """Body ``q``'s statements, over its own variables (``a0`` -> ``a0_q``) and its own
+    ``arg_q`` and ``res_q``."""
+    names = body.variables
+    rename = re.compile(rf"\b({'|'.join(sorted(names, key=len, reverse=True))})\b") if names \
+        else None
+    out = []
+    for statement in body.statements:
+        statement = re.sub(r"\b(arg|res)\[", rf"\1_{q}[", statement)
+        out.append(rename.sub(rf"\1_{q}", statement) if rename else statement)
+    return out
+
+
+def interleaved_function(bodies: Sequence[VectorBody], name: str) -> str:
+    """C of one function running several bodies, their statements interleaved.
+
+    The function is ``name(arg_0, res_0, arg_1, res_1, ...)``, body ``q`` reading
+    ``arg_q`` and writing ``res_q`` over variables of its own (``a5_q``). The
+    statements are merged in proportion to the bodies' lengths, so that all of them
+    run alongside to their ends; each body's statements keep their order. The
+    function is always inlined: its one caller passes arrays the compiler then knows.
+
+    Examples
+    --------
+    >>> body = translate(["casadi_real a0;", "a0=arg[0][1];", "a0=cos(a0);",
+    ...                   "res[0][0]=a0;"], "rhs")
+    >>> print(interleaved_function([body, body], "demo_x2"))
+    static inline __attribute__((always_inline)) void demo_x2(const cpfv *const *arg_0, \
+cpfv *const *res_0, const cpfv *const *arg_1, cpfv *const *res_1) {
+      cpfv a0_0;
+      cpfv a0_1;
+      a0_0=arg_0[0][1];
+      a0_1=arg_1[0][1];
+      a0_0=cpfv_cos(a0_0);
+      a0_1=cpfv_cos(a0_1);
+      res_0[0][0]=a0_0;
+      res_1[0][0]=a0_1;
+    }
+    """
+    renamed = [_renamed(body, q) for q, body in enumerate(bodies)]
+    declarations = [s for body in renamed for s in body if s.startswith("cpfv ")]
+    work = [[s for s in body if not s.startswith("cpfv ")] for body in renamed]
+    # statement k of a body of m runs at the fraction (k + 1) / m of the whole
+    order = sorted((Fraction(k + 1, len(body)), q, k) for q, body in enumerate(work)
+                   for k in range(len(body)))
+    params = ", ".join(f"const cpfv *const *arg_{q}, cpfv *const *res_{q}"
+                       for q in range(len(bodies)))
+    lines = [f"static inline __attribute__((always_inline)) void {name}({params}) {{",
+             *(f"  {d}" for d in declarations),
+             *(f"  {work[q][k]}" for _, q, k in order), "}"]
+    return "\n".join(lines)

@@ -34,6 +34,7 @@ static inline cpfv cpfv_sqrt(cpfv x) { return (cpfv)_mm512_sqrt_pd((__m512d)x); 
 static inline cpfv cpfv_ceil(cpfv x) {
   return (cpfv)_mm512_roundscale_pd((__m512d)x, _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC);
 }
+#define CPFV_GROUP 2  /* robots per interleaved closed loop; see CPFV_RUN */
 #define CPFV_RUN cpf_batch_run_avx512
 #define CPFV_RHS cpf_batch_rhs_avx512
 #define CPFV_OUT cpf_batch_outputs_avx512
@@ -59,6 +60,7 @@ static inline cpfv cpfv_sqrt(cpfv x) { return (cpfv)_mm256_sqrt_pd((__m256d)x); 
 static inline cpfv cpfv_ceil(cpfv x) {
   return (cpfv)_mm256_round_pd((__m256d)x, _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC);
 }
+#define CPFV_GROUP 3  /* robots per interleaved closed loop; see CPFV_RUN */
 #define CPFV_RUN cpf_batch_run_avx2
 #define CPFV_RHS cpf_batch_rhs_avx2
 #define CPFV_OUT cpf_batch_outputs_avx2
@@ -81,6 +83,7 @@ static inline cpfv cpfv_hypot(cpfv x, cpfv y) {
   for (k = 0; k < CPFV_W; ++k) x[k] = hypot(x[k], y[k]);
   return x;
 }
+#define CPFV_GROUP 2  /* robots per interleaved closed loop; see CPFV_RUN */
 #define CPFV_RUN cpf_batch_run_generic
 #define CPFV_RHS cpf_batch_rhs_generic
 #define CPFV_OUT cpf_batch_outputs_generic
@@ -126,20 +129,36 @@ static inline cpfv cpfv_sign(cpfv x) {
 static cpfv cpfv_load(const double *p) { cpfv v; memcpy(&v, p, sizeof v); return v; }
 static void cpfv_store(double *p, cpfv v) { memcpy(p, &v, sizeof v); }
 
+/* What fn, a _fixed function of cpf_batch_gen.h, computes from each robot's path,
+ * gains and leader alone (its count values, out + i * count for robot i): done once
+ * per call, and read by the function proper from its arg[5]. */
+static void cpfv_fixed(void (*fn)(const cpfv *const *, cpfv *const *), int n, int count,
+                       const cpfv *pv, const cpfv *g, const cpfv *l, cpfv *out) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    const cpfv *arg[4];
+    cpfv *res[1];
+    arg[0] = NULL; arg[1] = pv + (size_t)i * CPF_BATCH_NP; arg[2] = g; arg[3] = l;
+    res[0] = out + (size_t)i * count;
+    fn(arg, res);
+  }
+}
+
 int CPFV_RUN(const cpf_batch_fleet *f, double h, long steps, double *states,
              double *trajectory) {
   const int n = f->n, W = CPFV_W;
   const double half = h / 2, sixth = h / 6;
-  cpfv *x, *st, *acc, *pv, *xi, *mask, g[7], l[2], rate[CPF_BATCH_NX], lxi;
-  const cpfv *arg_xi[2], *arg[5];
-  cpfv *res[1];
+  cpfv *x, *st, *acc, *pv, *xi, *mask, *fx, g[7], l[2], rate[3][CPF_BATCH_NX], lxi[3];
+  const cpfv *arg_xi[2], *arg[3][6];
+  cpfv *res[3][1];
   long k;
-  int i, j, e, stage, nnz;
+  int i, j, e, q, m, stage, nnz;
   void *block = NULL;
   if (!f || n < 1 || !states || steps < 0 || !f->nbr_start) return CPF_BATCH_EARG;
   nnz = f->nbr_start[n];
   if (posix_memalign(&block, 64, sizeof(cpfv) * ((size_t)n * (3 * CPF_BATCH_NX + CPF_BATCH_NP
-                                                              + 1) + (size_t)nnz + 1)) != 0) {
+                                                              + 1 + CPFV_RHS_FIXED)
+                                                 + (size_t)nnz + 1)) != 0) {
     return CPF_BATCH_ENOMEM;
   }
   x = (cpfv *)block;
@@ -148,12 +167,16 @@ int CPFV_RUN(const cpf_batch_fleet *f, double h, long steps, double *states,
   pv = acc + (size_t)n * CPF_BATCH_NX;
   xi = pv + (size_t)n * CPF_BATCH_NP;
   mask = xi + n;
+  fx = mask + nnz;
   for (i = 0; i < n * CPF_BATCH_NX; ++i) x[i] = cpfv_load(states + (size_t)i * W);
   for (i = 0; i < n * CPF_BATCH_NP; ++i) pv[i] = cpfv_load(f->paths + (size_t)i * W);
   for (j = 0; j < 7; ++j) g[j] = cpfv_load(f->gains + (size_t)j * W);
   for (j = 0; j < 2; ++j) l[j] = cpfv_load(f->leader + (size_t)j * W);
   for (e = 0; e < nnz; ++e) mask[e] = cpfv_load(f->mask + (size_t)e * W);
-  arg[2] = g; arg[3] = l; arg[4] = &lxi; res[0] = rate;
+  cpfv_fixed(cpfv_rhs_fixed, n, CPFV_RHS_FIXED, pv, g, l, fx);
+  for (q = 0; q < 3; ++q) {
+    arg[q][2] = g; arg[q][3] = l; arg[q][4] = &lxi[q]; res[q][0] = rate[q];
+  }
   for (k = 0; k < steps; ++k) {
     memcpy(st, x, sizeof(cpfv) * (size_t)n * CPF_BATCH_NX);
     for (stage = 0; stage < 4; ++stage) {
@@ -163,18 +186,37 @@ int CPFV_RUN(const cpf_batch_fleet *f, double h, long steps, double *states,
         arg_xi[0] = st + (size_t)i * CPF_BATCH_NX; arg_xi[1] = pv + (size_t)i * CPF_BATCH_NP;
         cpfv_xi(arg_xi, out);
       }
-      for (i = 0; i < n; ++i) {
-        cpfv *s = st + (size_t)i * CPF_BATCH_NX, *a = acc + (size_t)i * CPF_BATCH_NX;
-        const cpfv *y = x + (size_t)i * CPF_BATCH_NX;
-        lxi = cpfv_set(0.0);
-        for (e = f->nbr_start[i]; e < f->nbr_start[i + 1]; ++e) {
-          lxi = lxi + mask[e] * (xi[i] - xi[f->nbr[e]]);
+      /* Robots in groups of m = CPFV_GROUP (the last 4 in two groups of 2, the last 1
+       * to 3 in one group), whose closed loops run interleaved (cpfv_rhs_x2, _x3): the
+       * same statements, and so the same numbers, as cpfv_rhs robot by robot, but m
+       * independent chains for the core to overlap. Measured on AVX-512 and AVX2
+       * (benchmarks/bench_batch.py, n = 100): groups of 2 are fastest with AVX-512,
+       * of 3 with AVX2. */
+      for (i = 0; i < n; i += m) {
+        m = (n - i <= 3) ? n - i : (n - i == 4) ? 2 : CPFV_GROUP;
+        for (q = 0; q < m; ++q) {
+          lxi[q] = cpfv_set(0.0);
+          for (e = f->nbr_start[i + q]; e < f->nbr_start[i + q + 1]; ++e) {
+            lxi[q] = lxi[q] + mask[e] * (xi[i + q] - xi[f->nbr[e]]);
+          }
+          arg[q][0] = st + (size_t)(i + q) * CPF_BATCH_NX;
+          arg[q][1] = pv + (size_t)(i + q) * CPF_BATCH_NP;
+          arg[q][5] = fx + (size_t)(i + q) * CPFV_RHS_FIXED;
         }
-        arg[0] = s; arg[1] = pv + (size_t)i * CPF_BATCH_NP;
-        cpfv_rhs(arg, res);
-        for (j = 0; j < CPF_BATCH_NX; ++j) {
-          a[j] = (stage == 0) ? rate[j] : a[j] + ((stage == 3) ? 1.0 : 2.0) * rate[j];
-          if (stage < 3) s[j] = y[j] + ((stage < 2) ? half : h) * rate[j];
+        if (m == 3) {
+          cpfv_rhs_x3(arg[0], res[0], arg[1], res[1], arg[2], res[2]);
+        } else if (m == 2) {
+          cpfv_rhs_x2(arg[0], res[0], arg[1], res[1]);
+        } else {
+          cpfv_rhs(arg[0], res[0]);
+        }
+        for (q = 0; q < m; ++q) {
+          cpfv *s = st + (size_t)(i + q) * CPF_BATCH_NX, *a = acc + (size_t)(i + q) * CPF_BATCH_NX;
+          const cpfv *y = x + (size_t)(i + q) * CPF_BATCH_NX, *r = rate[q];
+          for (j = 0; j < CPF_BATCH_NX; ++j) {
+            a[j] = (stage == 0) ? r[j] : a[j] + ((stage == 3) ? 1.0 : 2.0) * r[j];
+            if (stage < 3) s[j] = y[j] + ((stage < 2) ? half : h) * r[j];
+          }
         }
       }
     }
@@ -196,14 +238,16 @@ int CPFV_RHS(long count, const double *states, const double *paths, const double
   const int W = CPFV_W;
   for (c = 0; c < count; ++c) {
     cpfv s[CPF_BATCH_NX], p[CPF_BATCH_NP], g[7], l[2], q, rate[CPF_BATCH_NX];
-    const cpfv *arg[5];
+    cpfv fx[CPFV_RHS_FIXED + 1];
+    const cpfv *arg[6];
     cpfv *res[1];
     for (j = 0; j < CPF_BATCH_NX; ++j) s[j] = cpfv_load(states + ((size_t)c * CPF_BATCH_NX + j) * W);
     for (j = 0; j < CPF_BATCH_NP; ++j) p[j] = cpfv_load(paths + ((size_t)c * CPF_BATCH_NP + j) * W);
     for (j = 0; j < 7; ++j) g[j] = cpfv_load(gains + ((size_t)c * 7 + j) * W);
     for (j = 0; j < 2; ++j) l[j] = cpfv_load(leader + ((size_t)c * 2 + j) * W);
     q = cpfv_load(lxi + (size_t)c * W);
-    arg[0] = s; arg[1] = p; arg[2] = g; arg[3] = l; arg[4] = &q; res[0] = rate;
+    cpfv_fixed(cpfv_rhs_fixed, 1, CPFV_RHS_FIXED, p, g, l, fx);
+    arg[0] = s; arg[1] = p; arg[2] = g; arg[3] = l; arg[4] = &q; arg[5] = fx; res[0] = rate;
     cpfv_rhs(arg, res);
     for (j = 0; j < CPF_BATCH_NX; ++j) cpfv_store(rates + ((size_t)c * CPF_BATCH_NX + j) * W, rate[j]);
   }
@@ -222,15 +266,17 @@ int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double 
   const int n = f ? f->n : 0, W = CPFV_W;
   const int flags = control && diagnostics && lyapunov && finite && finite_v && below;
   const cpfv tol = cpfv_set(tolerance), zero = cpfv_set(0.0);
-  cpfv *st, *pv, *xi, *mask, *xi_d, g[7], l[2], lxi, u[3], d[5], v[2];
-  const cpfv *arg[5], *arg_xi[2];
+  cpfv *st, *pv, *xi, *mask, *xi_d, *fx_c, *fx_l, g[7], l[2], lxi, u[3], d[5], v[2];
+  const cpfv *arg[6], *arg_l[6], *arg_xi[2];
   cpfv *res_c[2], *res_l[1], *out[1];
   void *block = NULL;
   long c;
   int i, j, e, nnz;
   if (!f || n < 1 || !states || count < 0 || !f->nbr_start) return CPF_BATCH_EARG;
   nnz = f->nbr_start[n];
-  if (posix_memalign(&block, 64, sizeof(cpfv) * ((size_t)n * (CPF_BATCH_NX + CPF_BATCH_NP + 2)
+  if (posix_memalign(&block, 64, sizeof(cpfv) * ((size_t)n * (CPF_BATCH_NX + CPF_BATCH_NP + 2
+                                                             + CPFV_CONTROLLER_FIXED
+                                                             + CPFV_LYAPUNOV_FIXED)
                                                  + (size_t)nnz + 1)) != 0) {
     return CPF_BATCH_ENOMEM;
   }
@@ -239,11 +285,15 @@ int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double 
   xi = pv + (size_t)n * CPF_BATCH_NP;
   xi_d = xi + n;
   mask = xi_d + n;
+  fx_c = mask + nnz;
+  fx_l = fx_c + (size_t)n * CPFV_CONTROLLER_FIXED;
   for (i = 0; i < n * CPF_BATCH_NP; ++i) pv[i] = cpfv_load(f->paths + (size_t)i * W);
   for (j = 0; j < 7; ++j) g[j] = cpfv_load(f->gains + (size_t)j * W);
   for (j = 0; j < 2; ++j) l[j] = cpfv_load(f->leader + (size_t)j * W);
   for (e = 0; e < nnz; ++e) mask[e] = cpfv_load(f->mask + (size_t)e * W);
-  arg[2] = g; arg[3] = l; arg[4] = &lxi;
+  cpfv_fixed(cpfv_controller_fixed, n, CPFV_CONTROLLER_FIXED, pv, g, l, fx_c);
+  cpfv_fixed(cpfv_lyapunov_fixed, n, CPFV_LYAPUNOV_FIXED, pv, g, l, fx_l);
+  arg[2] = arg_l[2] = g; arg[3] = arg_l[3] = l; arg[4] = arg_l[4] = &lxi;
   res_c[0] = u; res_c[1] = d; res_l[0] = v;
   for (c = 0; c < count; ++c) {
     const double *x = states + (size_t)c * (size_t)n * CPF_BATCH_NX * W;
@@ -263,9 +313,18 @@ int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double 
       for (e = f->nbr_start[i]; e < f->nbr_start[i + 1]; ++e) {
         lxi = lxi + mask[e] * (xi[i] - xi[f->nbr[e]]);
       }
-      arg[0] = st + (size_t)i * CPF_BATCH_NX; arg[1] = pv + (size_t)i * CPF_BATCH_NP;
-      if (control) {
+      arg[0] = arg_l[0] = st + (size_t)i * CPF_BATCH_NX;
+      arg[1] = arg_l[1] = pv + (size_t)i * CPF_BATCH_NP;
+      arg[5] = fx_c + (size_t)i * CPFV_CONTROLLER_FIXED;
+      arg_l[5] = fx_l + (size_t)i * CPFV_LYAPUNOV_FIXED;
+      if (control && lyapunov) {  /* the two interleaved: the same numbers as apart */
+        cpfv_controller_lyapunov(arg, res_c, arg_l, res_l);
+      } else if (control) {
         cpfv_controller(arg, res_c);
+      } else if (lyapunov) {
+        cpfv_lyapunov(arg_l, res_l);
+      }
+      if (control) {
         for (j = 0; j < 3; ++j) cpfv_store(control + (row * 3 + j) * W, u[j]);
         if (diagnostics) {
           for (j = 0; j < 5; ++j) cpfv_store(diagnostics + (row * 5 + j) * W, d[j]);
@@ -279,7 +338,6 @@ int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double 
         }
       }
       if (lyapunov) {
-        cpfv_lyapunov(arg, res_l);
         for (j = 0; j < 2; ++j) cpfv_store(lyapunov + (row * 2 + j) * W, v[j]);
         ok_v &= cpfv_finite(v[0]) & cpfv_finite(v[1]);
       }
