@@ -8,6 +8,7 @@ its reason.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import re
 import subprocess
@@ -34,6 +35,7 @@ from cpfkit.simulation.scenario import Robot, Scenario, default_scenario, load_s
 from cpfkit.symbolic.control_law import SmoothSigmaLaw
 from cpfkit.symbolic.path import Circle, Line
 from cpfkit.symbolic.path_family import CurveFamily
+from cpfkit.symbolic.robot import robot_functions
 
 STEPS = 1500
 
@@ -153,18 +155,33 @@ def _mixed_fleet(n: int, seed: int):
     return Scenario(robots, edges, duration=10.0)
 
 
-@pytest.mark.parametrize("n", [1, 2, 4, 5, 7, 8])
+def _own_gains(fleets, seed: int):
+    """Each replica with gains and a leader of its own, the leader accelerating (v_L_dot is
+    not 0): every value the kernels hoist differs from lane to lane."""
+    rng = np.random.default_rng(seed)
+    low, high = [0.5, 0.3, 0.5, 1.0, 0.2, 1.0, 0.5], [2.0, 0.9, 2.0, 3.0, 0.8, 3.0, 1.5]
+    return [dataclasses.replace(f, gains=rng.uniform(low, high),
+                                leader=np.array([rng.uniform(0.05, 0.3), rng.uniform(-0.05, 0.05)]))
+            for f in fleets]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6, 7, 8])
 def test_every_grouping_of_the_robots_gives_the_scalar_numbers(batch, build_cache, n):
-    """The closed loops run interleaved in groups of 2 or 3 robots, the last group of 1
-    to 4 split as the kernel does (n = 1: one; 2; 4: 2 + 2; 5: 2 + 3 or 3 + 2; 7 and 8:
-    both group sizes, each kernel its own): every robot gets the numbers of the scalar
-    code, bit for bit in the generic kernel."""
+    """The closed loops run interleaved in groups of 2 or 3 robots, the last 4 in groups
+    of 2 (n = 1: one group of 1; 3: of 3; 4: 2 + 2; 5, 7, 8: both sizes; 6: 3 + 3 with
+    AVX2, 2 + 2 + 2 otherwise), with gains and a leader of each replica's own: every robot
+    gets the numbers of the scalar code, bit for bit in the generic kernel over 400 steps,
+    and within 1e-12 relative with libmvec over 100. (libmvec's last bits grow along a run:
+    on n = 5, from 3.5e-15 after 10 steps to 1.1e-13 after 100 and 1.8e-12 after 400, in a
+    replica with eps0 = 0.2; a wrong grouping or hoisted value is off by far more.)"""
     scenario = _mixed_fleet(n, seed=n)
     _scenario, fleets = _replicas(8, seed=10 + n, scenario=scenario)
-    reference = _scalar(scenario, fleets, 400, build_cache)
+    fleets = _own_gains(fleets, seed=20 + n)
     for kernel in batch.kernels():
+        steps = 400 if kernel == "generic" else 100
+        reference = _scalar(scenario, fleets, steps, build_cache)
         width = WIDTHS[kernel]
-        got = np.concatenate([batch.run(kernel, fleets[k:k + width], 400)[0]
+        got = np.concatenate([batch.run(kernel, fleets[k:k + width], steps)[0]
                               for k in range(0, 8, width)])
         if kernel == "generic":
             assert np.array_equal(got, reference)
@@ -173,22 +190,103 @@ def test_every_grouping_of_the_robots_gives_the_scalar_numbers(batch, build_cach
             assert np.all(np.isfinite(got)) and relative.max() < 1e-12, kernel
 
 
-def test_only_what_a_robots_path_gains_and_leader_give_is_hoisted():
-    """The fixed part of each Function reads the path, gains and leader alone (never
-    the state or (L xi)_i), and the rest reads it from arg[5]; the closed loop's fixed
-    part holds at least its one sqrt of gains alone, sqrt(1 + k2)."""
+#: The vector operations as numpy reads them, lane by lane (the kernel's definitions).
+_NUMPY_OPS = {
+    "cpfv_set": np.float64, "cpfv_sin": np.sin, "cpfv_cos": np.cos, "cpfv_sqrt": np.sqrt,
+    "cpfv_ceil": np.ceil, "cpfv_fabs": np.abs, "cpfv_sq": lambda x: x * x,
+    "cpfv_sign": np.sign, "cpfv_atan2": np.arctan2, "cpfv_hypot": np.hypot,
+    "cpfv_lt": lambda a, b: (a < b) * 1.0, "cpfv_le": lambda a, b: (a <= b) * 1.0,
+    "cpfv_gt": lambda a, b: (a > b) * 1.0, "cpfv_ge": lambda a, b: (a >= b) * 1.0,
+    "cpfv_eq": lambda a, b: (a == b) * 1.0, "cpfv_ne": lambda a, b: (a != b) * 1.0,
+    "cpfv_not": lambda a: (a == 0) * 1.0, "cpfv_and": lambda a, b: ((a != 0) & (b != 0)) * 1.0,
+    "cpfv_or": lambda a, b: ((a != 0) | (b != 0)) * 1.0,
+    "cpfv_select": lambda c, x, y: np.where(c != 0, x, y)}
+
+
+def _evaluate(statements, **args):
+    """Run translated statements in numpy: ``args`` name each ``arg_q`` (a list of input
+    arrays); returns each ``res_q`` written (a dict of (i, j) -> values)."""
+    space = {**_NUMPY_OPS, **args}
+    out = {name.replace("arg", "res"): {} for name in args}
+    for name, written in out.items():
+        space[name] = _Written(written)
+    with np.errstate(all="ignore"):
+        for statement in statements:
+            if not statement.startswith("cpfv ") and statement not in ("(void)arg;",):
+                exec(statement.rstrip(";"), space)
+    return out
+
+
+class _Written:
+    """``res[i][j] = value`` records ``(i, j) -> value``."""
+
+    def __init__(self, into):
+        self.into = into
+
+    def __getitem__(self, i):
+        into = self.into
+
+        class _Row:
+            def __setitem__(self, j, value):
+                into[(i, j)] = np.broadcast_to(value, (SAMPLES,)).copy()
+        return _Row()
+
+
+SAMPLES = 500
+
+
+def _inputs(rng):
+    """M random inputs of the robot Functions: state, path, gains, leader, lxi."""
+    state = [rng.uniform(-5, 5, SAMPLES), rng.uniform(-5, 5, SAMPLES),
+             rng.uniform(-np.pi, np.pi, SAMPLES), rng.uniform(-1, 1, SAMPLES),
+             rng.uniform(-2, 2, SAMPLES), rng.uniform(-5, 5, SAMPLES),
+             rng.uniform(-5, 5, SAMPLES)]
+    radius = rng.uniform(0.5, 5, SAMPLES)
+    kappa = np.where(rng.random(SAMPLES) < 0.5, 0.0, rng.choice([-1, 1], SAMPLES) / radius)
+    path = [rng.uniform(-2, 2, SAMPLES), rng.uniform(-2, 2, SAMPLES),
+            rng.uniform(-np.pi, np.pi, SAMPLES), kappa, np.where(kappa == 0, 1.0, radius)]
+    gains = [rng.uniform(lo, hi, SAMPLES) for lo, hi in
+             ((0.5, 2), (0.3, 0.9), (0.5, 2), (1, 3), (0.2, 0.8), (1, 3), (0.5, 1.5))]
+    leader = [rng.uniform(0.05, 0.3, SAMPLES), rng.uniform(-0.05, 0.05, SAMPLES)]
+    return [state, path, gains, leader, [rng.uniform(-1, 1, SAMPLES)]]
+
+
+@pytest.mark.parametrize("name", ["rhs", "controller", "lyapunov"])
+def test_hoisting_and_interleaving_keep_every_value(name):
+    """Run in numpy, the statements of each Function give, at 500 random inputs, the same
+    bits as their fixed part then the rest (reading the fixed values from arg[5]), and as
+    two of the rest interleaved; the fixed part reads the path, gains and leader alone."""
     code = library_sources().files["cpf_gen.c"]
-    for name in ("rhs", "controller", "lyapunov"):
-        body = translate(worker_body(code, f"cpf_gen_{name}"), name)
-        pre, main, count = hoisted(body, FIXED_INPUTS, 5)
-        pre_text, main_text = "\n".join(pre.statements), "\n".join(main.statements)
-        assert count > 0 and "arg[0]" not in pre_text and "arg[4]" not in pre_text
-        assert {f"res[0][{k}]=" for k in range(count)} <= {s.split("=")[0] + "=" for s in
-                                                           pre.statements}
-        assert f"arg[5][{count - 1}]" in main_text and f"arg[5][{count}]" not in main_text
-        assert len(main.statements) < len(body.statements)
-        if name == "rhs":
-            assert "cpfv_sqrt" in pre_text
+    body = translate(worker_body(code, f"cpf_gen_{name}"), name)
+    pre, main, count = hoisted(body, FIXED_INPUTS, 5)
+    rng = np.random.default_rng(3)
+    inputs, other = _inputs(rng), _inputs(rng)
+    whole = _evaluate(body.statements, arg=inputs)["res"]
+    for hidden in (0, 4):  # the state and (L xi)_i: the fixed part never reads them
+        blind = list(inputs)
+        blind[hidden] = None
+        fixed = _evaluate(pre.statements, arg=blind)["res"]
+    assert sorted(fixed) == [(0, k) for k in range(count)] and count > 0
+    values = [fixed[(0, k)] for k in range(count)]
+    split = _evaluate(main.statements, arg=[*inputs, values])["res"]
+    assert whole.keys() == split.keys() and len(main.statements) < len(body.statements)
+    for key, want in whole.items():
+        assert np.array_equal(split[key], want, equal_nan=True), key
+    other_values = [_evaluate(pre.statements, arg=other)["res"][(0, k)] for k in range(count)]
+    text = interleaved_function([main, main], "v")
+    paired = _evaluate([line.strip() for line in text.splitlines()[1:-1]],
+                       arg_0=[*inputs, values], arg_1=[*other, other_values])
+    alone = _evaluate(body.statements, arg=other)["res"]
+    for key in whole:
+        assert np.array_equal(paired["res_0"][key], whole[key], equal_nan=True)
+        assert np.array_equal(paired["res_1"][key], alone[key], equal_nan=True)
+
+
+def test_the_hoisted_values_have_a_slot_of_their_own():
+    body = translate(["casadi_real a0;", "a0=arg[5][0];", "res[0][0]=a0;"], "demo")
+    with pytest.raises(VectorCodegenError, match=r"arg\[5\], for the hoisted values, is an "
+                                                 "input"):
+        hoisted(body, FIXED_INPUTS, 5)
 
 
 def test_interleaving_keeps_each_bodys_statements_in_order():
@@ -395,6 +493,47 @@ def test_the_outputs_are_those_of_the_scalar_code(batch, kernel, build_cache):
                 assert np.array_equal(got, want)
             else:
                 assert np.max(np.abs(got - want) / np.maximum(np.abs(want), 1.0)) < 1e-12
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_the_outputs_asked_alone_are_those_asked_together(batch, kernel):
+    """cpf_batch_outputs with only the controls (and diagnostics), or only V and V2, gives
+    the bits of the call asking for all three (which interleaves the two Functions)."""
+    kernel = _kernel(batch, kernel)
+    width = WIDTHS[kernel]
+    _scenario, fleets = _replicas(width, seed=8)
+    fleets = _own_gains(fleets, seed=9)
+    prepared = batch.prepare(kernel, fleets)
+    _final, trajectory = batch.run(kernel, fleets, 50, trajectory=True)
+    states = _lane_last(trajectory)
+    count, n = states.shape[:2]
+    full = [np.zeros((count, n, k, width)) for k in (3, 5, 2)]
+    batch.outputs_into(prepared, states, *full)
+    alone = [np.full((count, n, k, width), np.nan) for k in (3, 5, 2)]
+
+    def pointer(a):
+        return None if a is None else a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    for asked in ((alone[0], alone[1], None), (alone[0], None, None), (None, None, alone[2])):
+        rc = batch.lib.cpf_batch_outputs(prepared.kernel, ctypes.byref(prepared.fleet), count,
+                                         pointer(states), *(pointer(a) for a in asked))
+        assert rc == 0
+    for got, want in zip(alone, full, strict=True):
+        assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_the_rhs_entry_point_is_casadis_closed_loop(batch, kernel):
+    """cpf_batch_rhs (the closed loop at M points, its fixed part computed per point) against
+    CasADi's own evaluation of the rhs Function, at random states, paths, gains and leaders."""
+    kernel = _kernel(batch, kernel)
+    args = [np.array(a).T for a in _inputs(np.random.default_rng(4))]  # (M, size) each
+    got = batch.rhs(kernel, *args)
+    rhs = robot_functions()["rhs"].map(SAMPLES)
+    want = np.asarray(rhs(*(a.T for a in args))).T
+    assert np.all(np.isfinite(want))
+    relative = np.abs(got - want) / np.maximum(np.abs(want), 1.0)
+    assert relative.max() < 1e-13
 
 
 # ------------------------------------------------------------------ what check_batch reads

@@ -227,7 +227,7 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
     --------
     >>> body = translate(["casadi_real a0, a1;", "a0=arg[1][0];", "a0=sqrt(a0);",
     ...                   "a1=arg[0][0];", "a1=(a1*a0);", "res[0][0]=a1;"], "demo")
-    >>> pre, main, count = hoisted(body, (1,), 2)
+    >>> pre, main, count = hoisted(body, (1,), 5)
     >>> print(function_text(pre, "demo_fixed"))
     static void demo_fixed(const cpfv *const *arg, cpfv *const *res) {
       cpfv a0;
@@ -239,10 +239,13 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
     static void demo(const cpfv *const *arg, cpfv *const *res) {
       cpfv a1;
       a1=arg[0][0];
-      a1=(a1*arg[2][0]);
+      a1=(a1*arg[5][0]);
       res[0][0]=a1;
     }
     """
+    if slot in fixed or any(f"arg[{slot}][" in s for s in body.statements):
+        raise VectorCodegenError(f"{body.name}: arg[{slot}], for the hoisted values, is an "
+                                 f"input of the function")
     names = body.variables
     read = re.compile(rf"\b({'|'.join(sorted(names, key=len, reverse=True))})\b") if names \
         else None
@@ -258,7 +261,8 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
             main.append(statement)
             continue
         m = _ASSIGNMENT.fullmatch(statement)
-        assert m is not None, statement  # translate() writes only assignments
+        if m is None:  # translate() writes only declarations and assignments
+            raise VectorCodegenError(f"{body.name}: {statement!r} is not an assignment")
         target, source = m.groups()
         reads = read.findall(source) if read else []
         kinds = {value[r][0] for r in reads}

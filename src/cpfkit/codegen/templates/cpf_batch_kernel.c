@@ -291,8 +291,8 @@ int CPFV_OUT(const cpf_batch_fleet *f, long count, const double *states, double 
   for (j = 0; j < 7; ++j) g[j] = cpfv_load(f->gains + (size_t)j * W);
   for (j = 0; j < 2; ++j) l[j] = cpfv_load(f->leader + (size_t)j * W);
   for (e = 0; e < nnz; ++e) mask[e] = cpfv_load(f->mask + (size_t)e * W);
-  cpfv_fixed(cpfv_controller_fixed, n, CPFV_CONTROLLER_FIXED, pv, g, l, fx_c);
-  cpfv_fixed(cpfv_lyapunov_fixed, n, CPFV_LYAPUNOV_FIXED, pv, g, l, fx_l);
+  if (control) cpfv_fixed(cpfv_controller_fixed, n, CPFV_CONTROLLER_FIXED, pv, g, l, fx_c);
+  if (lyapunov) cpfv_fixed(cpfv_lyapunov_fixed, n, CPFV_LYAPUNOV_FIXED, pv, g, l, fx_l);
   arg[2] = arg_l[2] = g; arg[3] = arg_l[3] = l; arg[4] = arg_l[4] = &lxi;
   res_c[0] = u; res_c[1] = d; res_l[0] = v;
   for (c = 0; c < count; ++c) {
