@@ -132,6 +132,38 @@ def test_auto_is_scalar_for_curves_and_a_lacking_kernel_is_refused(build_cache):
         kernel_of(default_scenario(), "sse", str(build_cache))
 
 
+def test_a_cluster_of_mixed_machines_runs_the_widest_kernel_they_all_run(build_cache):
+    """Each worker reports the kernels its CPU runs: ``auto`` takes the widest of those
+    every worker runs, a kernel asked for by name must run everywhere, and a fleet whose
+    code has no vector form, or workers with no batched kernel in common, run scalar."""
+    scenario = default_scenario()
+    workers = {"tcp://10.0.0.1:8786": ("generic", "avx2", "avx512"),
+               "tcp://10.0.0.2:8786": ("generic", "avx2"),
+               "tcp://10.0.0.3:8786": ("generic", "avx2", "avx512")}
+    common = campaign.common_kernels("auto", workers)
+    assert common == ("generic", "avx2")
+    assert kernel_of(scenario, "auto", str(build_cache), available=common) == "avx2"
+    assert kernel_of(scenario, "generic", str(build_cache), available=common) == "generic"
+    with pytest.raises(campaign.CampaignError,
+                       match=r"--kernel avx512 is not run by every worker "
+                             r"\(tcp://10.0.0.2:8786 runs scalar, generic, avx2\)"):
+        campaign.common_kernels("avx512", workers)
+    assert kernel_of(scenario, "auto", str(build_cache), available=()) == "scalar"
+    curves = load_scenario(EXAMPLES / "figure_eight.toml")
+    assert kernel_of(curves, "auto", str(build_cache), available=common) == "scalar"
+
+
+def test_a_dask_campaign_asks_its_workers_for_their_kernels(build_cache):
+    """On a LocalCluster (the workers on this CPU), ``auto`` is this CPU's widest kernel,
+    chosen from the workers' own reports, and the records are the loop's."""
+    scenario = default_scenario()
+    batch = load_batch_library(cache=str(build_cache))
+    dask = run_campaign(scenario, 16, 3, workers=1, kernel="auto", cache=build_cache)
+    loop = run_campaign(scenario, 16, 3, engine="loop", kernel="auto", cache=build_cache)
+    assert dask.kernel == loop.kernel == batch.best()
+    assert [_strip(r) for r in dask.records] == [_strip(r) for r in loop.records]
+
+
 def test_the_cli_choices_are_the_librarys():
     assert cli_montecarlo.KERNEL_CHOICES == campaign.KERNEL_CHOICES
 

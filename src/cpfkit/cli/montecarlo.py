@@ -73,9 +73,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--kernel", choices=KERNEL_CHOICES, default="auto",
                    help="what integrates the runs: the scalar C one run at a time, or a "
                         "batched kernel W runs at a time (generic W = 4, avx2 W = 4, "
-                        "avx512 W = 8); auto (default) is the widest this CPU runs, scalar "
-                        "for curve paths. Outcomes are the same whatever the kernel, and "
-                        "--replay reproduces a run's numbers with the campaign's kernel")
+                        "avx512 W = 8); auto (default) is the widest this CPU runs (with "
+                        "--scheduler, the widest every worker runs), scalar for curve paths. "
+                        "Outcomes are the same whatever the kernel, and --replay reproduces a "
+                        "run's numbers with the campaign's kernel, which the summary names")
     options.add_law(p)
     p.set_defaults(run=run)
 

@@ -28,7 +28,7 @@ import tempfile
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,8 +42,8 @@ from cpfkit.symbolic.control_law import PathFollowingLaw
 from cpfkit.symbolic.path_family import PathFamily
 
 __all__ = ["ENGINES", "KERNEL_CHOICES", "CampaignError", "CampaignResult", "batch_ids",
-           "check_address", "kernel_of", "replay_run", "run_batch", "run_campaign",
-           "worst_order"]
+           "check_address", "common_kernels", "kernel_of", "replay_run", "run_batch",
+           "run_campaign", "worst_order"]
 
 ENGINES = ("dask", "loop")
 #: Seconds to wait for an external scheduler to answer.
@@ -73,7 +73,8 @@ _DASK_CONFIG = {"distributed.worker.profile.enabled": False,
 #: Loggers silenced while a stopped campaign closes its cluster.
 _QUIET_LOGGERS = ("distributed", "asyncio", "tornado")
 
-#: ``--kernel`` choices: the scalar C, a batched kernel, or the widest this CPU runs.
+#: ``--kernel`` choices: the scalar C, a batched kernel, or the widest this CPU (every
+#: worker of a cluster) runs.
 KERNEL_CHOICES = ("scalar", "generic", "avx2", "avx512", "auto")
 
 Progress = Callable[[int, int, int], None]
@@ -184,8 +185,11 @@ def _library(law: PathFollowingLaw, family: PathFamily, cache: str | None) -> An
     return fleet_library(law, family, cache)
 
 
-def _warm(law: PathFollowingLaw, family: PathFamily, cache: str | None) -> str:
-    """Load the library of ``law`` in this worker; its path (what ``client.run`` returns).
+def _warm(law: PathFollowingLaw, family: PathFamily, cache: str | None, batched: bool
+          ) -> tuple[str, tuple[str, ...]]:
+    """Load the library of ``law`` in this worker (and its batch library, if ``batched``);
+    what ``client.run`` returns: the library's path, and the batched kernels this worker's
+    CPU runs (none for a fleet whose code has no vector form, or if not ``batched``).
 
     A worker of the LocalCluster also ignores SIGINT from then on: Ctrl-C reaches the
     whole process group, and it is the command that closes the cluster, not each worker
@@ -196,19 +200,60 @@ def _warm(law: PathFollowingLaw, family: PathFamily, cache: str | None) -> str:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         except ValueError:  # not the worker's main thread: keep its handler
             pass
-    return str(_library(law, family, cache).path)
+    path = str(_library(law, family, cache).path)
+    if not batched:
+        return path, ()
+    from cpfkit.codegen.batch import load_batch_library
+    from cpfkit.codegen.vector import VectorCodegenError
+
+    try:
+        return path, load_batch_library(law, family, cache).kernels()
+    except VectorCodegenError:
+        return path, ()
 
 
-def kernel_of(scenario: Scenario, kernel: str, cache: str | None = None) -> str:
-    """The kernel that runs ``scenario``'s campaign: ``kernel``, with ``auto`` resolved.
+def common_kernels(kernel: str, workers: Mapping[str, Sequence[str]]) -> tuple[str, ...]:
+    """The batched kernels every worker runs, from each worker's own (``_warm``'s report).
 
-    ``auto`` is the widest batched kernel this CPU runs (:meth:`BatchLibrary.best`), or
-    ``scalar`` when the fleet's code has no vector form (a curve family).
+    On a cluster of mixed machines ``auto`` takes the widest of them, so that every batch
+    runs the same kernel wherever it lands; a kernel asked for by name must run on every
+    worker.
 
     Raises
     ------
     CampaignError
-        For an unknown kernel, one this CPU lacks, or a batched one for a fleet whose
+        If ``kernel`` is a batched kernel that some worker does not run, naming them.
+
+    Examples
+    --------
+    >>> common_kernels("auto", {"tcp://a:1": ("generic", "avx2", "avx512"),
+    ...                         "tcp://b:1": ("generic", "avx2")})
+    ('generic', 'avx2')
+    """
+    from cpfkit.codegen.batch import KERNELS
+
+    common = tuple(k for k in KERNELS if all(k in own for own in workers.values()))
+    if kernel in KERNELS and kernel not in common:
+        lacking = "; ".join(f"{address} runs {', '.join(('scalar', *own))}"
+                            for address, own in sorted(workers.items()) if kernel not in own)
+        raise CampaignError(f"--kernel {kernel} is not run by every worker ({lacking}); use "
+                            f"--kernel auto for the widest they all run")
+    return common
+
+
+def kernel_of(scenario: Scenario, kernel: str, cache: str | None = None,
+              available: Sequence[str] | None = None) -> str:
+    """The kernel that runs ``scenario``'s campaign: ``kernel``, with ``auto`` resolved.
+
+    ``auto`` is the widest batched kernel of ``available`` (default: the kernels this CPU
+    runs, :meth:`BatchLibrary.kernels`; on a cluster, :func:`common_kernels`), or
+    ``scalar`` when the fleet's code has no vector form (a curve family) or none is
+    available.
+
+    Raises
+    ------
+    CampaignError
+        For an unknown kernel, one not available, or a batched one for a fleet whose
         code has no vector form.
     """
     if kernel not in KERNEL_CHOICES:
@@ -226,11 +271,12 @@ def kernel_of(scenario: Scenario, kernel: str, cache: str | None = None) -> str:
             return "scalar"
         raise CampaignError(f"--kernel {kernel}: this fleet's code has no vector form "
                             f"({exc}); use --kernel scalar") from None
+    runs = batch.kernels() if available is None else tuple(available)
     if kernel == "auto":
-        return batch.best()
-    if not batch.supported(kernel):
+        return runs[-1] if runs else "scalar"
+    if kernel not in runs:
         raise CampaignError(f"--kernel {kernel} is not supported by this CPU (it runs "
-                            f"{', '.join(('scalar', *batch.kernels()))})")
+                            f"{', '.join(('scalar', *runs))})")
     return kernel
 
 
@@ -310,8 +356,8 @@ def run_campaign(scenario: Scenario, runs: int, seed: int, *, workers: int | Non
     started = time.perf_counter()
     # Build here once: the local workers find the library in the cache.
     _library(scenario.law, scenario.family, cache_arg)
-    kernel = kernel_of(scenario, kernel, cache_arg)
     if engine == "loop":
+        kernel = kernel_of(scenario, kernel, cache_arg)
         size = batch_size or max(1, min(MAX_BATCH, runs))
         t0 = time.perf_counter()
         pairs: list[tuple[RunDraw, RunRecord]] = []
@@ -324,6 +370,11 @@ def run_campaign(scenario: Scenario, runs: int, seed: int, *, workers: int | Non
                 progress(len(pairs), runs, failures)
         return _result(scenario, seed, pairs, time.perf_counter() - t0, t0 - started, 1,
                        "loop", "", size, kernel)
+    # the name, and a batched kernel's vector form, checked before any cluster starts; the
+    # kernel itself is chosen from what the workers run
+    from cpfkit.codegen.batch import KERNELS
+
+    kernel_of(scenario, kernel, cache_arg, available=KERNELS)
     return _run_dask(scenario, runs, seed, workers, scheduler, batch_size, progress, cache_arg,
                      started, kernel)
 
@@ -347,8 +398,12 @@ def _run_dask(scenario: Scenario, runs: int, seed: int, workers: int | None,
             size = batch_size or max(1, min(MAX_BATCH, math.ceil(runs / (BATCHES_PER_WORKER
                                                                           * count))))
             base = client.scatter(scenario, broadcast=True)
-            # every worker imports cpfkit and loads the library before the clock starts
-            client.run(_warm, scenario.law, scenario.family, cache)
+            # every worker imports cpfkit and loads the libraries before the clock starts,
+            # and says which batched kernels its CPU runs
+            reports = client.run(_warm, scenario.law, scenario.family, cache,
+                                 kernel != "scalar")
+            available = common_kernels(kernel, {a: own for a, (_, own) in reports.items()})
+            kernel = kernel_of(scenario, kernel, cache, available=available)
             t0 = time.perf_counter()
             pairs = _gather(client, base, runs, seed, size, cache, progress, kernel)
             wall = time.perf_counter() - t0
