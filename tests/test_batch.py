@@ -19,7 +19,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpfkit.codegen.batch import FIXED_INPUTS, KERNELS, WIDTHS, batch_sources, load_batch_library
+from cpfkit.codegen.batch import (
+    FIXED_INPUTS,
+    FIXED_SLOT,
+    KERNELS,
+    WIDTHS,
+    batch_sources,
+    load_batch_library,
+)
 from cpfkit.codegen.package import library_sources
 from cpfkit.codegen.vector import (
     VectorCodegenError,
@@ -258,7 +265,7 @@ def test_hoisting_and_interleaving_keep_every_value(name):
     two of the rest interleaved; the fixed part reads the path, gains and leader alone."""
     code = library_sources().files["cpf_gen.c"]
     body = translate(worker_body(code, f"cpf_gen_{name}"), name)
-    pre, main, count = hoisted(body, FIXED_INPUTS, 5)
+    pre, main, count = hoisted(body, FIXED_INPUTS, FIXED_SLOT)
     rng = np.random.default_rng(3)
     inputs, other = _inputs(rng), _inputs(rng)
     whole = _evaluate(body.statements, arg=inputs)["res"]
@@ -286,7 +293,7 @@ def test_the_hoisted_values_have_a_slot_of_their_own():
     body = translate(["casadi_real a0;", "a0=arg[5][0];", "res[0][0]=a0;"], "demo")
     with pytest.raises(VectorCodegenError, match=r"arg\[5\], for the hoisted values, is an "
                                                  "input"):
-        hoisted(body, FIXED_INPUTS, 5)
+        hoisted(body, FIXED_INPUTS, FIXED_SLOT)
 
 
 def test_interleaving_keeps_each_bodys_statements_in_order():

@@ -50,9 +50,9 @@ from cpfkit.symbolic.fleet import FleetData
 from cpfkit.symbolic.path_family import ARC, ARC_PATH_NAMES, CURVE_PATH_NAMES, PathFamily
 from cpfkit.symbolic.robot import STATE_NAMES
 
-__all__ = ["KERNELS", "WIDTHS", "BatchLibrary", "PreparedBatch", "VectorCodegenError",
-           "batch_sources",
-           "build_batch_library", "load_batch_library", "x86_vector_kernels"]
+__all__ = ["FIXED_INPUTS", "FIXED_SLOT", "KERNELS", "WIDTHS", "BatchLibrary", "PreparedBatch",
+           "VectorCodegenError", "batch_sources", "build_batch_library", "load_batch_library",
+           "x86_vector_kernels"]
 
 #: The kernels, in the order of their C ids (CPF_BATCH_GENERIC, _AVX2, _AVX512).
 KERNELS = ("generic", "avx2", "avx512")
@@ -65,8 +65,10 @@ BATCH_FLAGS = ("-std=gnu99", "-O2", "-fPIC", "-fno-semantic-interposition",
 ISA_FLAGS = {"generic": (), "avx2": ("-mavx2",), "avx512": ("-mavx512f", "-mavx512dq")}
 _TEMPLATES = ("cpf_batch.h", "cpf_batch.c", "cpf_batch_kernel.c")
 #: The inputs of the robot Functions that stay the same through a run: path, gains,
-#: leader (:mod:`cpfkit.symbolic.robot`); what depends on them alone is hoisted.
+#: leader (:mod:`cpfkit.symbolic.robot`); what depends on them alone is hoisted, and the
+#: kernel passes the hoisted values as the input FIXED_SLOT (``arg[5]``).
 FIXED_INPUTS = (1, 2, 3)
+FIXED_SLOT = 5
 NX = len(STATE_NAMES)
 
 
@@ -99,8 +101,8 @@ def batch_sources(law: PathFollowingLaw | None = None, family: PathFamily = ARC,
     counts = {}
     for name in ("rhs", "controller", "lyapunov"):
         # what a robot's path, gains and leader give, once per call; the rest reads it
-        # from arg[5] (cpf_batch_kernel.c)
-        pre, bodies[name], counts[name] = hoisted(bodies[name], FIXED_INPUTS, 5)
+        # from arg[FIXED_SLOT] (cpf_batch_kernel.c)
+        pre, bodies[name], counts[name] = hoisted(bodies[name], FIXED_INPUTS, FIXED_SLOT)
         gen += [function_text(pre, f"cpfv_{name}_fixed"),
                 function_text(bodies[name], f"cpfv_{name}")]
     # the closed loops of two and three robots of one stage, and a robot's controller

@@ -141,6 +141,12 @@ class VectorBody:
         return [v for s in self.statements if s.startswith("cpfv ")
                 for v in s[5:-1].split(", ")]
 
+    @property
+    def reads(self) -> re.Pattern[str]:
+        """A pattern matching each use of a declared variable (group 1: its name)."""
+        names = sorted(self.variables, key=len, reverse=True)
+        return re.compile(rf"\b({'|'.join(names)})\b" if names else r"(?!)")
+
 
 def translate(lines: list[str], name: str) -> VectorBody:
     """The vector statements of CasADi ``lines`` (see :func:`vector_function`).
@@ -246,15 +252,24 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
     if slot in fixed or any(f"arg[{slot}][" in s for s in body.statements):
         raise VectorCodegenError(f"{body.name}: arg[{slot}], for the hoisted values, is an "
                                  f"input of the function")
-    names = body.variables
-    read = re.compile(rf"\b({'|'.join(sorted(names, key=len, reverse=True))})\b") if names \
-        else None
+    read = body.reads
     # per variable, what its current value is: ("var",), ("literal",), ("input", "arg[i][j]")
     # for a fixed input read unchanged, or ("fixed", index of its statement)
     value: dict[str, tuple[Any, ...]] = {}
-    slots: dict[int, int] = {}
+    slots: dict[int, int] = {}  # a fixed statement's index -> its k in arg[slot][k]
     pre: list[tuple[int, str]] = []
     main: list[str] = []
+
+    def operand(match: re.Match[str]) -> str:
+        """A varying statement's operand: a fixed value from its slot, a fixed input as
+        itself, anything else by its name."""
+        held = value[match.group(1)]
+        if held[0] == "input":
+            return held[1]
+        if held[0] == "fixed":
+            return f"arg[{slot}][{slots.setdefault(held[1], len(slots))}]"
+        return match.group(1)
+
     for index, statement in enumerate(body.statements):
         if statement.startswith("cpfv "):
             pre.append((index, statement))
@@ -264,8 +279,7 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
         if m is None:  # translate() writes only declarations and assignments
             raise VectorCodegenError(f"{body.name}: {statement!r} is not an assignment")
         target, source = m.groups()
-        reads = read.findall(source) if read else []
-        kinds = {value[r][0] for r in reads}
+        kinds = {value[r][0] for r in read.findall(source)}
         if (arg := _ARG_READ.fullmatch(source)) is not None:
             kind: tuple[Any, ...] = ("input", source) if int(arg.group(1)) in fixed else ("var",)
         elif "var" in kinds or target.startswith("res["):
@@ -275,14 +289,7 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
         else:
             kind = ("literal",)
         if kind[0] == "var":
-            def operand(match: re.Match[str]) -> str:
-                held = value[match.group(1)]
-                if held[0] == "input":
-                    return held[1]
-                if held[0] == "fixed":
-                    return f"arg[{slot}][{slots.setdefault(held[1], len(slots))}]"
-                return match.group(1)
-            main.append(f"{target}={read.sub(operand, source) if read else source};")
+            main.append(f"{target}={read.sub(operand, source)};")
         else:
             pre.append((index, statement))
             if kind[0] == "literal":
@@ -300,19 +307,18 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
 def _pruned(body: VectorBody) -> VectorBody:
     """``body`` without the statements whose values no output reads, and declaring just
     the variables the rest uses."""
-    names = body.variables
-    read = re.compile(rf"\b({'|'.join(sorted(names, key=len, reverse=True))})\b") if names \
-        else None
+    read = body.reads
     live: set[str] = set()
     kept: list[str] = []
     for statement in reversed([s for s in body.statements if not s.startswith("cpfv ")]):
         target, source = statement[:-1].split("=", 1)
         if target.startswith("res[") or target in live:
             live.discard(target)
-            live.update(read.findall(source) if read else [])
+            live.update(read.findall(source))
             kept.append(statement)
     kept.reverse()
-    used = [v for v in names if any(re.search(rf"\b{v}\b", s) for s in kept)]
+    found = {name for statement in kept for name in read.findall(statement)}
+    used = [v for v in body.variables if v in found]
     declaration = (f"cpfv {', '.join(used)};",) if used else ()
     return VectorBody(body.name, declaration + tuple(kept))
 
@@ -320,14 +326,9 @@ def _pruned(body: VectorBody) -> VectorBody:
 def _renamed(body: VectorBody, q: int) -> list[str]:
     """Body ``q``'s statements, over its own variables (``a0`` -> ``a0_q``) and its own
     ``arg_q`` and ``res_q``."""
-    names = body.variables
-    rename = re.compile(rf"\b({'|'.join(sorted(names, key=len, reverse=True))})\b") if names \
-        else None
-    out = []
-    for statement in body.statements:
-        statement = re.sub(r"\b(arg|res)\[", rf"\1_{q}[", statement)
-        out.append(rename.sub(rf"\1_{q}", statement) if rename else statement)
-    return out
+    rename = body.reads
+    return [rename.sub(rf"\1_{q}", re.sub(r"\b(arg|res)\[", rf"\1_{q}[", statement))
+            for statement in body.statements]
 
 
 def interleaved_function(bodies: Sequence[VectorBody], name: str) -> str:
