@@ -206,6 +206,14 @@ casadi_sq, ceil, cos, fabs, hypot, sin, sqrt)
 
 
 _ASSIGNMENT = re.compile(r"([^=]+)=(.*);")
+
+
+def _assignment(name: str, statement: str) -> tuple[str, str]:
+    """``(target, source)`` of a translated assignment ``target=source;``."""
+    m = _ASSIGNMENT.fullmatch(statement)
+    if m is None:  # translate() writes only declarations and assignments
+        raise VectorCodegenError(f"{name}: {statement!r} is not an assignment")
+    return m.group(1), m.group(2)
 _ARG_READ = re.compile(r"arg\[(\d+)\]\[(\d+)\]")
 
 
@@ -275,10 +283,7 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
             pre.append((index, statement))
             main.append(statement)
             continue
-        m = _ASSIGNMENT.fullmatch(statement)
-        if m is None:  # translate() writes only declarations and assignments
-            raise VectorCodegenError(f"{body.name}: {statement!r} is not an assignment")
-        target, source = m.groups()
+        target, source = _assignment(body.name, statement)
         kinds = {value[r][0] for r in read.findall(source)}
         if (arg := _ARG_READ.fullmatch(source)) is not None:
             kind: tuple[Any, ...] = ("input", source) if int(arg.group(1)) in fixed else ("var",)
@@ -296,7 +301,7 @@ def hoisted(body: VectorBody, fixed: Collection[int], slot: int
                 main.append(statement)
         if not target.startswith("res["):
             value[target] = kind
-    stores = {index: f"res[0][{k}]={body.statements[index].split('=', 1)[0]};"
+    stores = {index: f"res[0][{k}]={_assignment(body.name, body.statements[index])[0]};"
               for index, k in slots.items()}
     pre_statements = [s for index, statement in pre
                       for s in (statement, stores.get(index)) if s is not None]
@@ -311,7 +316,7 @@ def _pruned(body: VectorBody) -> VectorBody:
     live: set[str] = set()
     kept: list[str] = []
     for statement in reversed([s for s in body.statements if not s.startswith("cpfv ")]):
-        target, source = statement[:-1].split("=", 1)
+        target, source = _assignment(body.name, statement)
         if target.startswith("res[") or target in live:
             live.discard(target)
             live.update(read.findall(source))
