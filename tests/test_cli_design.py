@@ -47,6 +47,7 @@ def test_an_unreachable_target_exits_1_and_writes_nothing(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "NO design within the bounds meets the target 3 1/s" in captured.out
     assert "the best reachable rates are 1 1/s (coordination)" in captured.out
+    assert "the coordination and the path-following loops fall short" in captured.out
     assert "nothing written" in captured.err and not out.exists()
 
 
@@ -57,6 +58,41 @@ def test_limits_are_kept(capsys):
     assert data["coordination"]["force_per_unit_error"] <= 2 + 1e-9
     assert data["path_following"]["torque_per_unit_error"] <= 6 + 1e-9
     assert 0.2 <= data["gains"]["eps0"] <= 0.5
+
+
+def test_a_target_the_box_reaches_is_met_and_the_search_is_reported(capsys):
+    argv = ["design", "--eps0", "0.1:0.5", "--target-rate", "2.4", "--b-max", "20",
+            "--no-measure"]
+    assert main([*argv, "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["met"] and data["path_following"]["rate"] >= 2.4
+    assert data["path_following"]["best_rate"] > 2.45  # the former design's best was 2.374
+    for loop in ("coordination", "path_following"):
+        search = data[loop]["search"]
+        assert set(search) == {"method", "proved", "best", "local_solves", "reached_best",
+                               "sample_points", "seeds", "sample_best", "statement"}
+        assert search["best"] == data[loop]["best_rate"] and search["proved"] is False
+        assert 1 <= search["reached_best"] <= search["local_solves"]
+        assert "Not proved" in search["statement"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert text.count("  search: best of ") == 2
+    assert f"  search: {data['path_following']['search']['statement']}" in text.splitlines()
+    assert "verdict: the design meets the target" in text
+    # with b <= 10 the coordination loop tops out at 1.796 1/s: only it falls short
+    assert main([*argv[:-3], "--no-measure"]) == 1
+    assert "the coordination loop falls short, the path-following loop meets it" in \
+        capsys.readouterr().out
+
+
+def test_the_help_names_the_search_the_library_runs():
+    from cpfkit.cli import design as cli
+    from cpfkit.coordination.design import SEED_PEAKS
+    from cpfkit.symbolic.path_design import LOCAL_STARTS, SAMPLE_POINTS
+
+    text = " ".join(cli.DESCRIPTION.split())
+    assert f"from {SEED_PEAKS} points of a grid of (a, b)" in text
+    assert f"the {LOCAL_STARTS} fastest points of a {SAMPLE_POINTS}-point Sobol sample" in text
 
 
 UNREACHABLE = """

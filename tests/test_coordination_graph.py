@@ -123,10 +123,13 @@ def test_spectrum_and_reachability_invariant_under_relabelling(case):
 def test_dense_block_spectrum_counts_split_sinks():
     # a 3-cycle with one arc removed becomes a chain: one sink, eigenvalues 0, 1, 1
     block = np.array([[1.0, -1.0, 0.0], [0.0, 1.0, -1.0], [0.0, 0.0, 0.0]])
-    values, zero, sinks = dense_block_spectrum(block, np.zeros(3, dtype=int))
+    parts, sinks = dense_block_spectrum(block, np.zeros(3, dtype=int))
+    values = np.concatenate([p.values for p in parts])
+    zero = np.concatenate([p.zero for p in parts])
     assert sinks == 1 and np.count_nonzero(zero) == 1
-    assert sorted(values.real.tolist()) == [0.0, 1.0, 1.0]
-    _, _, sinks_out = dense_block_spectrum(block, np.array([0, 0, 1]))
+    assert sorted(values.tolist(), key=abs) == [0.0, 1.0, 1.0]
+    assert all(bool(p.real.all()) for p in parts)
+    _, sinks_out = dense_block_spectrum(block, np.array([0, 0, 1]))
     assert sinks_out == 0
 
 

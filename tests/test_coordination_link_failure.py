@@ -54,7 +54,7 @@ def test_too_costly_analysis_is_skipped_with_a_reason(monkeypatch):
     report = module.link_failures(g, 2, 1)
     assert report.failures == () and report.critical == ()
     assert report.skipped.startswith("skipped: one 4 x 4 eigen-decomposition per edge")
-    assert "sum of k^3 = 2.6e+02 > 5e+01" in report.skipped
+    assert "sum of k^3 = 2.6e+02 > 50)" in report.skipped
 
 
 def test_leader_follower_tree_every_link_is_critical():

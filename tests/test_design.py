@@ -1,5 +1,7 @@
 """Gain design: the coordination optimum against an independent grid, the path-following
-optimum against a random search, least gains, actuator limits and the scenario writer."""
+optimum against a random search, least gains, actuator limits, what backs an optimum and the
+scenario writer (the optima against stronger independent searches over several boxes:
+``tests/test_design_optimum.py``)."""
 
 from __future__ import annotations
 
@@ -22,10 +24,15 @@ from cpfkit.simulation.scenario import load_scenario, parse_scenario_text, scena
 from cpfkit.simulation.scenario_file import with_gains
 from cpfkit.symbolic.linearisation import linearisation_function, local_rate
 from cpfkit.symbolic.path_design import (
+    LOCAL_STARTS,
+    SAMPLE_POINTS,
     OperatingPoint,
+    OptimumSearch,
     PathFollowingBounds,
     characteristic_coefficients,
     design_path_following,
+    sample_box,
+    sampled_rates,
 )
 
 RING = Digraph.from_edges([[1, 2], [2, 3], [3, 1]])  # L (21)
@@ -322,3 +329,60 @@ def test_quoted_gain_keys_are_rewritten():
     quoted = text.replace("k1 = 1.0", '"k1" = 1.0')
     new, scenario = with_gains(quoted, {"k1": 0.25}, name)
     assert scenario.gains.k1 == 0.25 and '"k1"' not in new
+
+
+# ------------------------------------------------------------------ what backs an optimum
+def test_the_search_of_the_path_following_optimum_is_recorded():
+    design = design_path_following(POINTS, PathFollowingBounds(eps0=(0.1, 0.5)), GAINS)
+    search = design.search
+    assert not search.proved and search.best == design.best_rate
+    assert search.starts == LOCAL_STARTS + 1 and 1 <= search.reached <= search.starts
+    assert search.sample == SAMPLE_POINTS
+    # the sample's best is what the batch gives, and below the polished best
+    rates, _torque = sampled_rates(POINTS, sample_box(PathFollowingBounds(eps0=(0.1, 0.5))))
+    assert search.sample_best == pytest.approx(float(np.max(rates)), rel=1e-12)
+    assert search.sample_best < design.best_rate
+    text = search.statement()
+    assert text.startswith(f"best of {LOCAL_STARTS + 1} local solves")
+    assert "Not proved" in text and "4096-point Sobol sample" in text
+    assert search.as_dict()["statement"] == text
+
+
+def test_the_batch_of_sampled_rates_is_local_rate():
+    bounds = PathFollowingBounds(k_max=4, eps0=(0.2, 0.6))
+    gains = sample_box(bounds, 8)
+    rates, torque = sampled_rates(POINTS, gains)
+    J = linearisation_function()
+    for row, rate, worst in zip(gains, rates, torque, strict=True):
+        g = dict(zip(("k1", "k2", "k3", "k4", "eps0"), row, strict=True))
+        assert rate == pytest.approx(min(local_rate(p.v, p.c_c, g) for p in POINTS), rel=1e-12)
+        assert worst == pytest.approx(max(np.max(np.abs(np.asarray(
+            J(v=p.v, c_c=p.c_c, **g)["J"])[3])) for p in POINTS), rel=1e-12)
+    assert np.all((gains >= [0.1, 0.1, 0.1, 0.1, 0.2]) & (gains <= [4, 1, 4, 4, 0.6]))
+
+
+@pytest.mark.parametrize("count", [0, 3, 100, 2.0, True])
+def test_a_sample_of_the_box_needs_a_power_of_2(count):
+    with pytest.raises(DesignError, match=f"power of 2 points, got {re.escape(repr(count))}"):
+        sample_box(PathFollowingBounds(), count)
+
+
+def test_a_closed_form_is_a_proved_optimum():
+    design = design_coordination(CHAIN, bounds=CoordinationBounds(10, 10))
+    assert design.search.proved and design.search.best == design.best_rate
+    assert design.search.statement() == \
+        "closed form of a real spectrum (critical damping): the optimum, proved"
+    ring = design_coordination(RING, bounds=CoordinationBounds(4, 10))
+    assert not ring.search.proved and ring.search.starts == 8 and ring.search.reached >= 1
+    assert ring.search.sample_best <= ring.rate
+    assert "Not proved" in ring.search.statement()
+
+
+def test_a_statement_names_a_sample_with_no_admissible_point():
+    search = OptimumSearch("IPOPT", False, 1.25, starts=3, reached=2, sample=64,
+                           seeds="three points", sample_best=None)
+    assert search.statement() == (
+        "best of 3 local solves (IPOPT) from three points; 2 of them reached it (within 0.1 %), "
+        "and no point of the sample keeps the actuator limit. Not proved: how far the global "
+        "optimum may lie above it is not bounded")
+    assert search.as_dict()["sample_best"] is None

@@ -118,7 +118,10 @@ def test_json_has_the_keys_and_no_nan(g, ab):
     text = format_eigen_report(r, "json")
     data = json.loads(text)  # json.dumps(allow_nan=False) would have raised on NaN
     assert REQUIRED_KEYS <= set(data)
-    assert set(data["condition17"]) == {"lhs", "rhs", "holds"}
+    assert set(data["condition17"]) == {"lhs", "rhs", "holds", "certified", "basis",
+                                        "rhs_bounds", "b_max_bounds"}
+    assert data["condition17"]["certified"] and data["condition17"]["basis"] == "exact"
+    assert len(data["certification"]["radius"]) == data["n"]
     assert len(data["laplacian_eigenvalues"]) == g.n
     assert len(data["closed_loop_eigenvalues"]) == 2 * g.n - 1
     assert "link_failures" in data and "exact_certificate" not in data
@@ -164,7 +167,7 @@ def test_text_table_of_the_paper_example(paper_report):
     lines = _squeeze(format_eigen_report(paper_report))
     for expected in ("globally reachable vertices 1, 2, 3",
                      "(17) rhs max Im(mu)^2/Re(mu), mu != 0 0.5 at mu = 1.5 - 0.866025j",
-                     "(17) holds yes",
+                     "(17) holds yes (proven exactly)",
                      "b_max (largest b for a = 2) 8",
                      "a_min (smallest a for b = 1) 0.707107",
                      "closed loop A_cl (20) Hurwitz yes",

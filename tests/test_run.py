@@ -54,7 +54,7 @@ def default_run(tmp_path_factory, build_cache):
 def test_the_default_design_holds(default_run):
     result, out, _ = default_run
     assert result.ok and result.exit_code == 0 and result.failures == ()
-    assert all(c.passed for c in result.claims) and len(result.claims) == 15
+    assert all(c.passed for c in result.claims) and len(result.claims) == 16
     assert result.eigen.coordinated
     for name in ("report.md", "report.html", "summary.json", "trajectory.csv"):
         assert (out / name).is_file()
@@ -453,7 +453,7 @@ def test_a_failing_claim_fails_the_run_and_is_named(tmp_path, default_run, given
     result = run(None, tmp_path / "o", figure_format="svg")
     assert result.exit_code == 1 and result.failures == ("claims fail: V1",)
     md = (tmp_path / "o" / "report.md").read_text()
-    assert "| V1 | (5), (6) | exact+sampled | NO |" in md and "14 of 15 claims hold" in md
+    assert "| V1 | (5), (6) | exact+sampled | NO |" in md and "15 of 16 claims hold" in md
     assert "the claims are checked in this process after the other stages" in md
     html = (tmp_path / "o" / "report.html").read_text()
     assert check_self_contained_html(html) == len(FIGURES)
@@ -466,7 +466,7 @@ def test_pdf_figures_are_linked_and_embedded_as_png(tmp_path, given_claims, caps
     code, stdout, _ = _run_cli(["--out", str(tmp_path / "o"), "--figure-format", "pdf"],
                                capsys)
     assert code == 0
-    assert stdout.splitlines()[0].startswith("verdict: the design holds: all 15 claims hold")
+    assert stdout.splitlines()[0].startswith("verdict: the design holds: all 16 claims hold")
     assert stdout.splitlines()[1].startswith(f"report: {tmp_path / 'o' / 'report.html'}")
     out = tmp_path / "o"
     assert (out / "figures" / "fig4_paths.pdf").read_bytes().startswith(b"%PDF")

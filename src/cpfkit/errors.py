@@ -39,3 +39,16 @@ class ScenarioError(CpfkitError, ValueError):
 
 class CodegenError(CpfkitError, RuntimeError):
     """Generating or compiling C code failed."""
+
+
+class LimitError(CpfkitError, ValueError):
+    """A computation exceeds a limit of :mod:`cpfkit.limits`: refused up front, or stopped.
+
+    Refused up front when its input is larger than any method it has fits within the
+    stated time and memory; stopped when an iterative method reached its work limit
+    without a result. The message names the size, the limit (``limits.NAME = value``)
+    and the rule that links them, so the caller knows what would have to change.
+    """
+
+
+__all__ += ["LimitError"]

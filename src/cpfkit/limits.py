@@ -59,14 +59,27 @@ DENSE_MAX_VEHICLES = 2000
 #: about 2 s with these checks and 0.2 s without, so larger fleets skip them.
 DENSE_CHECK_MAX_VEHICLES = 200
 #: Largest sum over the edges inside SCCs of k^3 (k = size of the block of the removed edge's
-#: tail) that the single-link-failure analysis attempts: one k x k eigen-decomposition per
-#: edge, about 10 s at this work.
-LINK_FAILURE_WORK_LIMIT = 5e9
+#: tail) that the single-link-failure analysis attempts: one k x k eigen-decomposition with
+#: eigenvectors and an enclosure per edge (cpfkit.graph.certified), about 15 s at this work
+#: (a strongly connected fleet of 200 with 400 links is 3.2e9: 34 s).
+LINK_FAILURE_WORK_LIMIT = 1.5e9
 
 # --------------------------------------------------------------------------- exact arithmetic
 #: Largest fleet for which the exact certificate is attempted: above the largest fleets it
 #: certifies in practice (about n = 48 with small integer weights) before ROUTH_BIT_LIMIT stops it.
 EXACT_MAX_VEHICLES = 64
+#: Largest strongly connected block of L whose eigenvalues are decided exactly by default (its
+#: characteristic polynomial over the rationals, squarefree factorisation, certified root
+#: isolation; cpfkit.graph.certified): 0.1 s at 16 vehicles, about 1 s at 24, here.
+#: Larger blocks get a floating-point enclosure of each eigenvalue instead.
+EXACT_BLOCK_MAX = 24
+#: Largest (block size) x (bits of its nonzero entries) for which that exact path runs: float
+#: weights bring 52-bit denominators, and the cost of the exact characteristic polynomial grows
+#: with the size of the entries.
+EXACT_BLOCK_BITS = 400_000
+#: Significant digits to which the roots of each squarefree factor are first isolated (doubled, then
+#: doubled again, when the inclusion disks do not yet separate them).
+ISOLATION_DIGITS = 30
 #: Largest fleet for which the right-hand side of (17) is also settled from the 30-digit roots
 #: of p_L11 (Sturm counts and mpmath; about 0.2 s at n = 16, growing with the degree).
 SPECTRUM_MAX_VEHICLES = 16
@@ -165,3 +178,39 @@ REPR_EDGES = 8
 #: Laws (paper, smooth, with their parameters) whose CasADi Functions and C sources are
 #: kept per process: a run uses one or two, a test session a handful.
 LAW_CACHE_SIZE = 16
+
+# --------------------------------------------------------------------------- large sparse blocks
+# Used by cpfkit.graph.large_block: the eigenvalues of one strongly connected block of L that
+# decide (17) and the Hurwitz verdict, found without any dense k x k matrix. Timings are on the
+# development machine (2 shared cores).
+#: Smallest block handed to the sparse method: below, the dense eigenvalues of the block are
+#: faster (numpy.linalg.eigvals takes about 4 s at k = 2000 and grows as k^3; 87 s at k = 3000).
+LARGE_BLOCK_MIN_VEHICLES = 2000
+#: Largest block the sparse method attempts at all (the fleet limit, MAX_VEHICLES): a circulant
+#: block of this size takes well under a second, a banded one (bandwidth 2) about 20 s.
+LARGE_BLOCK_MAX_VEHICLES = 100_000
+#: Shift-invert route: most entries that the L and U factors of one shifted block may hold, as
+#: bounded before factorizing by k (3 beta + 2), beta the bandwidth after reverse Cuthill-McKee
+#: (SuperLU keeps its fill inside that band): 3e7 complex entries take about 0.5 GB.
+LARGE_BLOCK_LU_MAX_ENTRIES = 30_000_000
+#: Shift-invert route: largest k beta^2 (the work of one banded factorization, up to a constant)
+#: attempted; the analysis factorizes about 25 shifted matrices, about 0.2 s each at this work.
+LARGE_BLOCK_LU_MAX_WORK = 3e9
+#: Matrix-vector (Arnoldi) route, for blocks whose factorization exceeds the two limits above
+#: (random graphs have no narrow band and fill an LU almost completely): largest block
+#: attempted. Its cost is ARPACK's restarts, about 30 s at this size and several minutes at
+#: k = 10,000.
+LARGE_BLOCK_KRYLOV_MAX_VEHICLES = 10_000
+#: Most restarts of one ARPACK run (shift-invert runs converge in a few; a matrix-vector run
+#: on a dense part of the spectrum may not): the pairs converged by then are used, and a block
+#: for which no eigenvalue converges is stopped with a LimitError.
+LARGE_BLOCK_ARNOLDI_MAXITER = 1000
+
+__all__ += [
+    "LARGE_BLOCK_ARNOLDI_MAXITER",
+    "LARGE_BLOCK_KRYLOV_MAX_VEHICLES",
+    "LARGE_BLOCK_LU_MAX_ENTRIES",
+    "LARGE_BLOCK_LU_MAX_WORK",
+    "LARGE_BLOCK_MAX_VEHICLES",
+    "LARGE_BLOCK_MIN_VEHICLES",
+]

@@ -33,11 +33,18 @@ Choose the gains of a scenario for its convergence rates, and check them.
 
 Coordination gains a, b: the rate of A_cl (20) is -max Re(lambda) over -a and the
 roots of lambda^2 + a lambda + b mu, mu in sigma(L11) (claims C2, C5). A real
-spectrum has a closed form (critical damping: a = 2 alpha, b = alpha^2/mu_min);
-a complex one is solved by CasADi's nlpsol (IPOPT) on the exact conditions of C5.
-Path-following gains k1..k4, eps0: the local rate of each robot's loop,
-linearised at the path at its speed R_i v_L and curvature (claim L1), by IPOPT on
-the Routh-Hurwitz conditions of the shifted characteristic polynomial.
+spectrum has a closed form, the proved optimum (critical damping: a = 2 alpha,
+b = alpha^2/mu_min); a complex one is solved by CasADi's nlpsol (IPOPT) on the
+exact conditions of C5, from 8 points of a grid of (a, b) (its best local maxima),
+keeping the best. Path-following gains k1..k4, eps0: the local rate of each
+robot's loop, linearised at the path at its speed R_i v_L and curvature (claim
+L1), by IPOPT with the shifted characteristic polynomial written as a product of
+quadratics with coefficients >= 0 (the Hurwitz condition, regular where
+eigenvalues meet), from the scenario's gains and the 12 fastest points of a
+4096-point Sobol sample of the box. Every result is re-evaluated from the
+eigenvalues. The report's "search" lines (--format json: "search") say how many
+local solves reached the best and what the sample alone reached: a multistart
+local method, not a proof of the global optimum.
 
 Without --target-rate both rates are made as fast as the bounds allow, except
 that the faster loop is given the least gain for 1.25 times the slower one's best

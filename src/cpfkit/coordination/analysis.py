@@ -36,7 +36,7 @@ from cpfkit.coordination.closed_loop import (
     quadratic_roots,
     spectral_abscissa,
 )
-from cpfkit.coordination.condition17 import Condition17, Tightness, condition17, tightness
+from cpfkit.coordination.condition17 import Condition17, Tightness, condition17_of, tightness
 from cpfkit.coordination.decomposition import decomposition, identity_residuals
 from cpfkit.coordination.gains import CoordinationGains
 from cpfkit.coordination.link_failure import LinkFailureReport
@@ -45,9 +45,20 @@ from cpfkit.coordination.radii import path_radii
 from cpfkit.coordination.rate import RateMargin, rate_margin
 from cpfkit.errors import GainsError
 from cpfkit.graph.digraph import Digraph
+from cpfkit.graph.large_block import (
+    LargeBlockAnalysis,
+    large_block_analysis,
+    sparse_block_laplacian,
+)
 from cpfkit.graph.reachability import LinLemma, globally_reachable_vertices, lin_lemma_check
-from cpfkit.graph.spectrum import l11_eigenvalues, laplacian_spectrum
-from cpfkit.limits import DENSE_CHECK_MAX_VEHICLES
+from cpfkit.graph.spectrum import (
+    BlockStructure,
+    SpectrumCertification,
+    block_structure,
+    l11_eigenvalues,
+    laplacian_spectrum,
+)
+from cpfkit.limits import DENSE_CHECK_MAX_VEHICLES, LARGE_BLOCK_MIN_VEHICLES
 
 if TYPE_CHECKING:
     from cpfkit.symbolic.path_family import FormationCoverage
@@ -143,6 +154,9 @@ class EigenReport:
     rate : RateMargin or None
         With a target rate alpha: the interval of b (for the given a) that puts
         every eigenvalue of A_cl left of -alpha (claim C5).
+    certification : SpectrumCertification or None
+        What is proven about :attr:`laplacian_eigenvalues` (enclosure radii,
+        proven-real flags, clusters, the methods).
     """
 
     graph: Digraph
@@ -164,6 +178,7 @@ class EigenReport:
     link_failures: LinkFailureReport | None
     formation: FormationCoverage | None = None
     rate: RateMargin | None = None
+    certification: SpectrumCertification | None = None
 
     @property
     def n(self) -> int:
@@ -189,23 +204,23 @@ class EigenReport:
 
     @property
     def condition17_holds(self) -> bool:
-        """Whether (17) holds.
+        """Whether (17) holds, as far as it is proven.
 
         With a globally reachable vertex and a completed exact certificate it is
         decided by the certificate (given such a vertex, (17) is equivalent to
-        the Hurwitz property, claims C2-C3), so gains within rounding of the
-        boundary are judged exactly. Otherwise it is the floating-point
-        comparison (without such a vertex the certificate fails for another
-        reason: 0 is a multiple eigenvalue).
+        the Hurwitz property, claims C2-C3). Otherwise it is
+        :attr:`Condition17.holds`, which is proven (exactly, or by the
+        eigenvalues' enclosures) unless :attr:`Condition17.certified` is False:
+        then it is False here, since an unproven "holds" is no verdict.
         """
         exact = self.exact_verdict
         if self.globally_reachable and exact is not None:
             return exact
-        return self.condition17.holds
+        return self.condition17.holds and self.condition17.certified
 
     @property
     def coordinated(self) -> bool:
-        """A globally reachable vertex exists and (17) holds (Proposition 2)."""
+        """A globally reachable vertex exists and (17) is proven to hold (Proposition 2)."""
         return bool(self.globally_reachable) and self.condition17_holds
 
     def plot(self, figure: Any = None) -> Any:
@@ -278,14 +293,25 @@ def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | N
             raise GainsError("eigen_report needs the gain b (or a CoordinationGains)")
         gains = CoordinationGains(a, b)
     R = path_radii(radii, graph.n)
-    spectrum = laplacian_spectrum(graph)
+    structure = block_structure(graph)
+    spectrum = laplacian_spectrum(graph, structure, large_blocks(graph, structure, gains))
     comps = spectrum.components
     reachable = globally_reachable_vertices(graph, comps)
-    cond = condition17(spectrum.nonzero, gains.a, gains.b)
+    cond = condition17_of(spectrum, gains.a_exact, gains.b_exact)
     l11 = spectrum.l11_eigenvalues
     l1, l2 = quadratic_roots(l11, gains.a, gains.b)
     closed = closed_loop_eigenvalues(l11, gains.a, gains.b)
     abscissa = spectral_abscissa(closed)
+    hurwitz = is_hurwitz(closed)
+    for _, found in spectrum.large:  # the rightmost eigenvalues of each large block's M
+        abscissa = max(abscissa, found.abscissa)
+        hurwitz = hurwitz and found.hurwitz
+    if cond.certified:
+        # proven: A_cl is Hurwitz exactly when L11 has no zero eigenvalue (a globally
+        # reachable vertex, Lin's lemma) and (17) holds (claims C2-C4)
+        hurwitz = (comps.sink_count == 1) and cond.holds
+        if not hurwitz and abscissa < 0:  # the float abscissa is within rounding of 0
+            abscissa = 0.0
     dense = None
     if graph.n <= DENSE_CHECK_MAX_VEHICLES:
         d = decomposition(graph)
@@ -308,16 +334,33 @@ def eigen_report(graph: Digraph, a: Any, b: Any = None, radii: Sequence[Any] | N
         condition17=cond,
         closed_loop_eigenvalues=readonly(closed),
         closed_loop_roots=readonly(np.column_stack([l1, l2])),
-        hurwitz=is_hurwitz(closed),
+        hurwitz=hurwitz,
         spectral_abscissa=abscissa,
         tightness=tightness(l11, gains.a, cond.b_max),
         dense_check=dense,
         exact=exact_certificate(graph, gains, R) if exact else None,
-        link_failures=(link_failure_report(graph, gains.a, gains.b, spectrum)
+        link_failures=(link_failure_report(graph, gains.a_exact, gains.b_exact, spectrum)
                        if link_failures else None),
         formation=formation,
         rate=None if target_rate is None else rate_margin(l11, float(gains.a),
-                                                          _target(target_rate)))
+                                                          _target(target_rate)),
+        certification=spectrum.certification())
+
+
+def large_blocks(graph: Digraph, structure: BlockStructure, gains: CoordinationGains
+                 ) -> dict[int, LargeBlockAnalysis]:
+    """The sparse analyses of the components of at least ``LARGE_BLOCK_MIN_VEHICLES`` vehicles.
+
+    Raises :class:`~cpfkit.errors.LimitError` up front for a block that no sparse
+    route fits (see :func:`~cpfkit.graph.large_block.plan_large_block`).
+    """
+    sizes = structure.sizes()
+    out = {}
+    for c in np.flatnonzero(sizes >= LARGE_BLOCK_MIN_VEHICLES).tolist():
+        L = sparse_block_laplacian(graph, structure, c)
+        out[c] = large_block_analysis(L, bool(structure.components.sink[c]), float(gains.a),
+                                      float(gains.b))
+    return out
 
 
 def _target(alpha: Any) -> float:

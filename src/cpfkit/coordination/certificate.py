@@ -53,6 +53,12 @@ import cpfkit.coordination.condition17 as eq17
 from cpfkit.coordination.closed_loop import closed_loop_matrix_exact
 from cpfkit.coordination.decomposition import exact_decomposition, exact_identities
 from cpfkit.coordination.gains import CoordinationGains
+from cpfkit.coordination.polynomial import (
+    RouthLimitExceeded,
+    closed_loop_factor,
+    polynomial_product,
+    routh_first_column,
+)
 from cpfkit.coordination.radii import path_radii
 from cpfkit.graph.digraph import Digraph
 from cpfkit.limits import (
@@ -89,54 +95,8 @@ METHOD = ("Routh-Hurwitz on the exact characteristic polynomial "
           "(lambda + a) det(lambda (lambda + a) I + b L11) of A_cl (eq. 20)")
 
 
-class RouthLimitExceeded(ArithmeticError):
-    """The Routh array outgrew :data:`ROUTH_BIT_LIMIT`."""
-
-
 def _fraction(value: Any) -> Fraction:
     return Fraction(int(value.numerator), int(value.denominator))
-
-
-def routh_first_column(coefficients: Sequence[Fraction],
-                       bit_limit: float = math.inf) -> tuple[Fraction, ...]:
-    """First column of the Routh array of a polynomial (coefficients, leading first).
-
-    The array stops at the first zero pivot (which is then the last entry
-    returned): the polynomial is Hurwitz exactly when all ``len(coefficients)``
-    entries are returned and all are positive.
-
-    Raises
-    ------
-    RouthLimitExceeded
-        When the entries computed so far hold more than ``bit_limit`` bits.
-
-    Examples
-    --------
-    >>> routh_first_column([Fraction(1), Fraction(3), Fraction(3), Fraction(1)])  # (s + 1)^3
-    (Fraction(1, 1), Fraction(3, 1), Fraction(8, 3), Fraction(1, 1))
-    >>> routh_first_column([Fraction(1), Fraction(0), Fraction(1)])  # s^2 + 1
-    (Fraction(1, 1), Fraction(0, 1))
-    """
-    coeffs = [Fraction(c) for c in coefficients]
-    if not coeffs or coeffs[0] == 0:
-        raise ValueError("the leading coefficient must be nonzero")
-    width = (len(coeffs) + 1) // 2
-    prev = coeffs[0::2] + [Fraction(0)] * (width - len(coeffs[0::2]))
-    cur = coeffs[1::2] + [Fraction(0)] * (width - len(coeffs[1::2]))
-    column = [prev[0]]
-    bits = 0
-    while len(column) < len(coeffs):
-        pivot = cur[0]
-        column.append(pivot)
-        if pivot == 0:
-            break
-        nxt = [(pivot * prev[i + 1] - prev[0] * cur[i + 1]) / pivot for i in range(width - 1)]
-        bits += sum(x.numerator.bit_length() + x.denominator.bit_length() for x in nxt)
-        if bits > bit_limit:
-            raise RouthLimitExceeded(f"the Routh array exceeded {bit_limit:.3g} bits at row "
-                                     f"{len(column)} of {len(coeffs)}")
-        prev, cur = cur, [*nxt, Fraction(0)]
-    return tuple(column)
 
 
 def closed_loop_characteristic_polynomial(graph: Digraph, a: Fraction,
@@ -149,29 +109,8 @@ def closed_loop_characteristic_polynomial(graph: Digraph, a: Fraction,
     ...                                       Fraction(1))
     (Fraction(1, 1), Fraction(4, 1), Fraction(5, 1), Fraction(2, 1))
     """
-    c = _l11_charpoly(graph)
-    m = len(c) - 1
-    s = [Fraction(1), a, Fraction(0)]  # s = lambda^2 + a lambda
-
-    def mul(p: list[Fraction], q: list[Fraction]) -> list[Fraction]:
-        out = [Fraction(0)] * (len(p) + len(q) - 1)
-        for i, x in enumerate(p):
-            if x:
-                for j, y in enumerate(q):
-                    out[i + j] += x * y
-        return out
-
-    powers = [[Fraction(1)]]
-    for _ in range(m):
-        powers.append(mul(powers[-1], s))
-    det = [Fraction(0)] * (2 * m + 1)
-    for k, ck in enumerate(c):
-        term = powers[m - k]
-        factor = ck * (-b) ** k
-        offset = len(det) - len(term)
-        for i, x in enumerate(term):
-            det[offset + i] += factor * x
-    return tuple(mul([Fraction(1), a], det))
+    det = closed_loop_factor(_l11_charpoly(graph), a, b)
+    return tuple(polynomial_product([Fraction(1), a], det))
 
 
 def _l11_charpoly(graph: Digraph) -> list[Fraction]:

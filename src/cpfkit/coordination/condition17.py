@@ -17,14 +17,22 @@ be stabilized by no gains; its ratio is taken as ``inf``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import mpmath
 import numpy as np
 import sympy as sp
 
 from cpfkit.coordination.closed_loop import quadratic_roots
+from cpfkit.coordination.polynomial import closed_loop_factor, hurwitz_exact
+from cpfkit.graph.certified import ratio_bounds
+
+if TYPE_CHECKING:
+    from cpfkit.graph.certified import Factor
+    from cpfkit.graph.spectrum import LaplacianSpectrum
 
 __all__ = [
     "TIGHTNESS_STEP",
@@ -34,10 +42,12 @@ __all__ = [
     "a_min_of",
     "abscissa_sweep",
     "b_max_of",
+    "certified_condition17",
     "condition17",
     "condition17_from_rhs",
     "condition17_gap",
     "condition17_margin",
+    "condition17_of",
     "derive_root_condition",
     "im2_over_re",
     "root_condition_ratio",
@@ -135,6 +145,18 @@ class Condition17:
         ``sqrt(b rhs)``: (17) holds for ``a > a_min``.
     critical : complex or None
         An eigenvalue attaining the maximum (None if there is none or all are real).
+    rhs_bounds, b_max_bounds : tuple of float or None
+        Proven bounds ``(lo, hi)`` on the true rhs and b_max, from the
+        eigenvalues' enclosures (None when nothing was certified).
+    certified : bool
+        Whether ``holds`` is proven: by the enclosures, or in rational
+        arithmetic (Routh-Hurwitz on each exact squarefree factor) where they
+        do not separate ``a^2/b`` from the rhs. False means ``holds`` is the
+        floating-point answer only.
+    basis : str
+        ``"exact"`` (every eigenvalue decided exactly), ``"enclosure"`` (some
+        from floating-point enclosures), ``"sparse"`` (a large block analysed
+        by :mod:`cpfkit.graph.large_block`) or ``"float"`` (no certification).
     """
 
     lhs: float
@@ -143,6 +165,10 @@ class Condition17:
     b_max: float
     a_min: float
     critical: complex | None
+    rhs_bounds: tuple[float, float] | None = None
+    b_max_bounds: tuple[float, float] | None = None
+    certified: bool = False
+    basis: str = "float"
 
 
 def condition17(nonzero_mu: np.ndarray, a: float, b: float) -> Condition17:
@@ -183,6 +209,135 @@ def condition17_from_rhs(rhs: float, a: float, b: float,
     holds = math.isfinite(rhs) and condition17_gap(
         Fraction(float(a)), Fraction(float(b)), Fraction(rhs)) > 0
     return Condition17(lhs, float(rhs), holds, b_max, a_min, critical)
+
+
+def _b_max_from(a: Fraction, rhs: float) -> float:
+    if rhs == 0:
+        return math.inf
+    if not math.isfinite(rhs):
+        return 0.0
+    with np.errstate(over="ignore", under="ignore"):
+        return float(b_max_of(np.float64(a), np.float64(rhs)))
+
+
+def certified_condition17(mu: np.ndarray, radius: np.ndarray, real: np.ndarray,
+                          exact: np.ndarray, factors: Sequence[Factor], a: Any, b: Any,
+                          precise: np.ndarray | None = None) -> Condition17:
+    """(17) decided on certified eigenvalues: proven where the enclosures allow, exact elsewhere.
+
+    Parameters
+    ----------
+    mu, radius, real, exact : numpy.ndarray, shape (k,)
+        The nonzero Laplacian eigenvalues, their enclosure radii, whether each
+        is proven real, and whether each comes from an exactly decided block
+        (:class:`~cpfkit.graph.spectrum.LaplacianSpectrum`).
+    factors : sequence of Factor
+        The squarefree factors of the exactly decided blocks.
+    a, b : float or Fraction
+        The gains, taken as the rationals they are.
+    precise : numpy.ndarray of object, optional
+        The eigenvalues to more digits where known (mpmath numbers or None): the
+        rhs is then rounded once from them.
+
+    Notes
+    -----
+    With ``[lo_j, hi_j]`` the range of :func:`root_condition_ratio` over each
+    eigenvalue's disk (0 for a proven-real one), (17) holds when
+    ``a^2/b > max hi_j`` and fails when ``a^2/b <= max lo_j``. Between the two,
+    an exactly decided block is settled in rational arithmetic: the roots of
+    each squarefree factor ``f`` all satisfy (17) exactly when
+    ``sum_k f_k (-b)^k (lambda^2 + a lambda)^(m-k)`` is Hurwitz (Routh-Hurwitz,
+    claim C3 for each root). An enclosed block between the two is not
+    certified, and the result says so.
+
+    Examples
+    --------
+    The ring (21) exactly on the boundary, a = 1, b = 2 (a^2/b = 1/2 = rhs): (17) fails.
+
+    >>> from cpfkit.graph.digraph import Digraph
+    >>> from cpfkit.graph.spectrum import laplacian_spectrum
+    >>> s = laplacian_spectrum(Digraph.from_edges([[1, 2], [2, 3], [3, 1]]))
+    >>> c = condition17_of(s, 1, 2)
+    >>> c.holds, c.certified, c.basis
+    (False, True, 'exact')
+    """
+    mu = np.asarray(mu, dtype=np.complex128)
+    exact = np.asarray(exact, dtype=bool)
+    ratios = im2_over_re(mu)
+    if precise is not None:  # round Im^2/Re once, from the isolated roots' digits
+        for k in np.flatnonzero([z is not None and z.imag != 0 for z in precise]).tolist():
+            z = precise[k]
+            if z.real > 0:
+                with mpmath.workprec(max(mpmath.mp.prec, 256)):
+                    ratios[k] = float(root_condition_ratio(z.real, abs(z.imag)))
+    rhs = float(np.max(ratios)) if ratios.size else 0.0
+    critical = complex(mu[int(np.argmax(ratios))]) if rhs > 0 else None
+    base = condition17_from_rhs(rhs, a, b, critical)
+    lo, hi = ratio_bounds(mu, radius, real)
+    A, B = Fraction(a), Fraction(b)
+    lhs = A * A / B
+
+    def part(mask: np.ndarray) -> bool | None:
+        if not np.any(mask):
+            return True
+        top, bottom = float(np.max(hi[mask])), float(np.max(lo[mask]))
+        if math.isfinite(top) and lhs > Fraction(top):
+            return True
+        if lhs <= Fraction(bottom):
+            return False
+        return None
+
+    exact_part = part(exact)
+    if exact_part is None:
+        exact_part = all(hurwitz_exact(closed_loop_factor(f.coefficients, A, B * f.scale))
+                         for f in factors)
+    enclosed_part = part(~exact)
+    if exact_part is False or enclosed_part is False:
+        holds, certified = False, True
+    elif enclosed_part is None:
+        holds, certified = base.holds, False
+    else:
+        holds, certified = True, True
+    rhs_lo = float(np.max(lo)) if lo.size else 0.0
+    rhs_hi = float(np.max(hi)) if hi.size else 0.0
+    return Condition17(base.lhs, base.rhs, holds, base.b_max, base.a_min, critical,
+                       (rhs_lo, rhs_hi), (_b_max_from(A, rhs_hi), _b_max_from(A, rhs_lo)),
+                       certified, "exact" if bool(np.all(exact)) else "enclosure")
+
+
+def condition17_of(spectrum: LaplacianSpectrum, a: Any, b: Any) -> Condition17:
+    """:func:`certified_condition17` on the nonzero eigenvalues of a Laplacian spectrum.
+
+    The large blocks analysed sparsely (``spectrum.large``) bring their own
+    verdicts (:class:`~cpfkit.graph.large_block.LargeBlockAnalysis`): (17) holds
+    when it holds on the dense blocks and on each of them; it is certified when
+    every part is, or when a certified part fails. The rhs bounds take each
+    large block's rhs (a lower bound, up to its residuals) and its Gershgorin
+    bound ``rhs_upper``.
+    """
+    keep = ~spectrum.structural_zero
+    large = [c for c, _ in spectrum.large]
+    if large:
+        keep &= ~np.isin(spectrum.component, large)
+    precise = None if spectrum.precise is None else spectrum.precise[keep]
+    dense = certified_condition17(spectrum.eigenvalues[keep], spectrum.radius[keep],
+                                  spectrum.real[keep], spectrum.exact[keep], spectrum.factors,
+                                  a, b, precise)
+    if not large:
+        return dense
+    analyses = [found for _, found in spectrum.large]
+    parts = [(dense.holds, dense.certified), *((f.holds, f.certified) for f in analyses)]
+    holds = all(h for h, _ in parts)
+    certified = all(c for _, c in parts) or any(c and not h for h, c in parts)
+    best = max(analyses, key=lambda f: f.rhs)
+    rhs, critical = ((best.rhs, best.critical) if best.rhs > dense.rhs
+                     else (dense.rhs, dense.critical))
+    base = condition17_from_rhs(rhs, a, b, critical)
+    lo = max([dense.rhs_bounds[0], *(f.rhs for f in analyses)])
+    hi = max([dense.rhs_bounds[1], *(f.rhs_upper for f in analyses)])
+    A = Fraction(a)
+    return Condition17(base.lhs, base.rhs, holds, base.b_max, base.a_min, critical, (lo, hi),
+                       (_b_max_from(A, hi), _b_max_from(A, lo)), certified, "sparse")
 
 
 def abscissa_sweep(l11_mu: np.ndarray, a: float, b_values: np.ndarray) -> np.ndarray:

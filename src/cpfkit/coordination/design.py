@@ -19,12 +19,24 @@ Two ways to the optimum:
   ``a = 2 alpha``, ``b = alpha^2 / mu_min`` (both are needed: ``a >= 2 alpha`` and
   ``q = alpha^2 - a alpha + b mu_min >= 0``). Each is critical damping: the slowest
   eigenvalue is a double root, defective, so the errors decay like
-  ``(1 + rate t) e^(-rate t)``.
+  ``(1 + rate t) e^(-rate t)``. It is the optimum, proved: the two roots of each mu sum
+  to ``-a``, so the slower is never left of ``-a/2``, and multiply to ``b mu``, which is
+  at least ``rate^2`` whether they are real (both left of ``-rate``) or a pair (modulus
+  at least ``a/2``); so ``rate <= min(a_max / 2, sqrt(b_cap mu_min))``, which the closed
+  form attains.
 * **Complex spectrum**: CasADi's ``nlpsol`` (IPOPT) on the exact conditions of claim
   C5 (:mod:`cpfkit.coordination.rate`), smooth polynomials in ``(a, b, alpha)``:
   maximise alpha subject to ``p = a - 2 alpha >= 0``, ``Re q >= 0`` and
-  ``p^2 Re q - Im(q)^2 >= 0`` for every mu. It starts from the best point of a
-  coarse grid, and the result is re-evaluated from the eigenvalues.
+  ``p^2 Re q - Im(q)^2 >= 0`` for every mu. A grid of (a, b), log-spaced over many
+  decades below the bounds and linear near them, is evaluated in one batch; IPOPT
+  starts from :data:`SEED_PEAKS` of its points (its best local maxima, then its best
+  other points, apart from each other), every point it returns is re-evaluated
+  from the eigenvalues whatever its status, and the best of these and of the grid
+  is kept. One start is not enough: from the grid's best point alone IPOPT can end in
+  a lower local maximum, drift to the degenerate point a = b = 0, or stop with a
+  failure status at the optimum itself (a defective eigenvalue of L11 that rounding
+  splits into a nearly real cluster). :class:`OptimumSearch` records what backs the
+  answer; it is not a proof.
 
 "The least gain" is the point nearest 0 in gains scaled by their bounds,
 ``(a / a_max)^2 + (b / b_cap)^2``; in a real spectrum it is the point above,
@@ -40,6 +52,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from scipy.ndimage import maximum_filter
 from scipy.optimize import minimize_scalar
 
 from cpfkit.coordination.closed_loop import closed_loop_eigenvalues, spectral_abscissa
@@ -49,7 +62,7 @@ from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import globally_reachable_vertices, strong_components
 from cpfkit.graph.spectrum import laplacian_spectrum
 from cpfkit.limits import GAIN_RANGE
-from cpfkit.symbolic.path_design import check_target
+from cpfkit.symbolic.path_design import AGREE_RTOL, OptimumSearch, check_target
 
 __all__ = ["DEFAULT_A_MAX", "DEFAULT_B_MAX", "IPOPT_OPTIONS", "CoordinationBounds",
            "CoordinationDesign", "coordination_rate", "design_coordination", "rate_grid"]
@@ -65,6 +78,13 @@ IPOPT_OPTIONS = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes",
                  "ipopt.honor_original_bounds": "yes"}
 #: Points per side of the grid that seeds IPOPT.
 SEED_GRID = 64
+#: IPOPT starts from this many of the grid's best local maxima.
+SEED_PEAKS = 8
+#: Two local maxima of the grid closer than this many points (in a and in b) count as one.
+PEAK_SEPARATION = 2
+#: IPOPT starts with alpha this fraction of the seed's rate: strictly inside C5's conditions
+#: (started on them, where they are all active, it can drift to the degenerate point a = b = 0).
+START_ALPHA = 0.9
 #: |Im mu| below this fraction of |mu| counts as a real eigenvalue of L11.
 REAL_RTOL = 1e-12
 #: b of critical damping is raised by this factor: the double root then splits into a
@@ -179,6 +199,8 @@ class CoordinationDesign:
         Those of A_cl.
     force : float
         ``b max_i R_i d_i``: the force a unit error on every link asks.
+    search : OptimumSearch
+        How ``best_rate`` was found, and what backs it.
     """
 
     a: float
@@ -192,6 +214,7 @@ class CoordinationDesign:
     defective: bool
     eigenvalues: np.ndarray
     force: float
+    search: OptimumSearch
 
     @property
     def met(self) -> bool:
@@ -242,22 +265,50 @@ def _nlp(mus: np.ndarray, a_max: float, b_cap: float, target: float | None) -> A
                      {"x": x, "f": f, "g": ca.vertcat(*g)}, IPOPT_OPTIONS)
 
 
-def _solve(mus: np.ndarray, l11: np.ndarray, a_max: float, b_cap: float,
-           target: float | None, seed: tuple[float, float]) -> tuple[float, float] | None:
-    solver = _nlp(mus, a_max, b_cap, target)
+def _polish(mus: np.ndarray, l11: np.ndarray, a_max: float, b_cap: float,
+            seeds: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The point IPOPT ends at from each seed, maximising alpha, clipped into the box.
+
+    IPOPT's point is kept whatever its status: it may report a failure at the optimum
+    itself; the caller re-evaluates every point from the eigenvalues.
+    """
+    solver = _nlp(mus, a_max, b_cap, None)
     n_g = solver.size_out("g")[0]
-    lo_alpha = 0.0 if target is None else target
-    hi_alpha = a_max if target is None else target
-    start = [seed[0], seed[1], max(lo_alpha, coordination_rate(l11, *seed))]
-    if target is not None:
-        start[2] = target
-    res = solver(x0=start, lbx=[0.0, 0.0, lo_alpha], ubx=[a_max, b_cap, hi_alpha],
-                 lbg=[0.0] * n_g, ubg=[math.inf] * n_g)
-    if not solver.stats()["success"]:
-        return None
-    a, b = (float(v) for v in np.asarray(res["x"]).ravel()[:2])
-    a, b = min(a, a_max), min(b, b_cap)  # IPOPT may end a rounding beyond a bound
-    return (a, b) if a > 0 and b > 0 else None
+    found = []
+    for seed in seeds:
+        start = [seed[0], seed[1], max(0.0, coordination_rate(l11, *seed)) * START_ALPHA]
+        res = solver(x0=start, lbx=[0.0, 0.0, 0.0], ubx=[a_max, b_cap, a_max],
+                     lbg=[0.0] * n_g, ubg=[math.inf] * n_g)
+        a, b = (float(v) for v in np.asarray(res["x"]).ravel()[:2])
+        a, b = min(a, a_max), min(b, b_cap)  # IPOPT may end a rounding beyond a bound
+        if math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0:
+            found.append((a, b))
+    return found
+
+
+def _peaks(rates: np.ndarray, count: int) -> list[tuple[int, int]]:
+    """The indices of ``count`` seeds in a grid, :data:`PEAK_SEPARATION` apart.
+
+    The local maxima (no lower than their 8 neighbours) first, the best first, then
+    the best other points; one closer than the separation to a seed already taken is
+    skipped (a plateau or a ridge gives one seed, not many).
+
+    Examples
+    --------
+    >>> _peaks(np.array([[0, 1, 0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 2, 0, 0, 0.5]]), 3)
+    [(1, 4), (0, 1), (1, 7)]
+    """
+    is_peak = rates >= maximum_filter(rates, size=3, mode="nearest")
+    flat = np.argsort(-rates, axis=None, kind="stable")
+    flat = np.concatenate([flat[is_peak.ravel()[flat]], flat[~is_peak.ravel()[flat]]])
+    chosen: list[tuple[int, int]] = []
+    for k in flat:
+        i, j = (int(v) for v in np.unravel_index(k, rates.shape))
+        if all(max(abs(i - p), abs(j - q)) > PEAK_SEPARATION for p, q in chosen):
+            chosen.append((i, j))
+            if len(chosen) == count:
+                break
+    return chosen
 
 
 def design_coordination(graph: Digraph, radii: Sequence[float] | None = None,
@@ -309,18 +360,21 @@ def design_coordination(graph: Digraph, radii: Sequence[float] | None = None,
         a = best if aim is None or aim > best else aim
         b = min(1.0, b_cap)
         method = "no link: the rate is a"
+        search = OptimumSearch("no link: the rate is a, at most a_max", True, best)
     elif np.all(np.abs(mus.imag) <= REAL_RTOL * np.abs(mus)):
         a, b, best = _closed_form(float(np.min(mus.real)), bounds.a_max, b_cap, target)
         method = "closed form"
+        search = OptimumSearch("closed form of a real spectrum (critical damping)", True, best)
     else:
-        a, b, best, method = _numerical(l11, mus, bounds.a_max, b_cap, aim)
+        a, b, best, method, search = _numerical(l11, mus, bounds.a_max, b_cap, aim)
     rate = coordination_rate(l11, a, b)
     eigenvalues = closed_loop_eigenvalues(l11, a, b)
     design = CoordinationDesign(
         a=a, b=b, rate=rate, best_rate=max(best, rate) if target is None else best,
         target=target, method=method, b_cap=b_cap, b_limit=b_limit,
         defective=_defective(mus, a, b, rate), eigenvalues=eigenvalues,
-        force=b * max(r * float(d) for r, d in zip(R, out_degree, strict=True)))
+        force=b * max(r * float(d) for r, d in zip(R, out_degree, strict=True)),
+        search=search)
     if not rate > 0:  # pragma: no cover - every a, b > 0 in the seed grid's corner converges
         raise DesignError(f"no coordination gains with a positive rate were found within "
                           f"a <= {bounds.a_max:g}, b <= {b_cap:g}")
@@ -328,7 +382,7 @@ def design_coordination(graph: Digraph, radii: Sequence[float] | None = None,
 
 
 def _numerical(l11: np.ndarray, mus: np.ndarray, a_max: float, b_cap: float,
-               target: float | None) -> tuple[float, float, float, str]:
+               target: float | None) -> tuple[float, float, float, str, OptimumSearch]:
     # the problem scales as (a, b, alpha) -> (k a, k^2 b, k alpha): the seed grid is spaced in
     # log over many decades below the bounds, and linearly near them
     a_grid = np.union1d(np.geomspace(a_max * 1e-6, a_max, SEED_GRID),
@@ -337,16 +391,24 @@ def _numerical(l11: np.ndarray, mus: np.ndarray, a_max: float, b_cap: float,
     b_grid = np.union1d(np.geomspace(lowest_b, b_cap, 2 * SEED_GRID),
                         np.linspace(0, b_cap, SEED_GRID + 1)[1:])
     rates = rate_grid(l11, a_grid, b_grid)
-    i, j = np.unravel_index(np.argmax(rates), rates.shape)
-    a, b = float(a_grid[i]), float(b_grid[j])
-    found = _solve(mus, l11, a_max, b_cap, None, (a, b))
-    if found is not None and coordination_rate(l11, *found) >= coordination_rate(l11, a, b):
-        a, b = found
-    best = coordination_rate(l11, a, b)
+    seeds = [(float(a_grid[i]), float(b_grid[j])) for i, j in _peaks(rates, SEED_PEAKS)]
+    solved = _polish(mus, l11, a_max, b_cap, seeds)
+    found = [*solved, seeds[0]]  # the grid's best stands, should every solve end lower
+    found_rates = [coordination_rate(l11, *ab) for ab in found]
+    k = int(np.argmax(found_rates))
+    (a, b), best = found[k], found_rates[k]
+    search = OptimumSearch(
+        method="IPOPT on claim C5's conditions", proved=False, best=best, starts=len(seeds),
+        reached=sum(r >= best * (1 - AGREE_RTOL) for r in found_rates[:len(solved)]),
+        sample=rates.size,
+        seeds=f"{len(seeds)} points of a {a_grid.size} x {b_grid.size} grid of (a, b), "
+              "log-spaced below the bounds and linear near them (its best local maxima, then "
+              f"its best other points, more than {PEAK_SEPARATION} grid steps apart)",
+        sample_best=float(np.max(rates)))
     if target is None or best < target:
-        return a, b, best, "nlpsol (IPOPT)"
-    a, b = _least_gain(l11, a_max, b_cap, target)
-    return a, b, best, "least gain over a, on claim C5's interval of b"
+        return a, b, best, "nlpsol (IPOPT)", search
+    a, b = _least_gain(l11, a_max, b_cap, target, (a, b))
+    return a, b, best, "least gain over a, on claim C5's interval of b", search
 
 
 def _least_b(l11: np.ndarray, a: float, b_cap: float, target: float) -> float | None:
@@ -358,13 +420,15 @@ def _least_b(l11: np.ndarray, a: float, b_cap: float, target: float) -> float | 
     return lo + INSIDE * (hi - lo) if math.isfinite(hi) else lo * (1 + INSIDE)
 
 
-def _least_gain(l11: np.ndarray, a_max: float, b_cap: float, target: float
-                ) -> tuple[float, float]:
+def _least_gain(l11: np.ndarray, a_max: float, b_cap: float, target: float,
+                fastest: tuple[float, float]) -> tuple[float, float]:
     """Least ``(a/a_max)^2 + (b/b_cap)^2`` with every eigenvalue left of ``-target``.
 
     For each a the least b is the lower end of claim C5's exact interval, so this is a
-    search in a alone: a grid, then either the edge where the interval opens
-    (bisection) or Brent's method about the best point.
+    search in a alone: a grid, then Brent's method about its best point, from the edge
+    where the interval opens (found by bisection) when that lies next to it: the least b
+    falls steeply beyond the edge, so the optimum may lie just past it, not on it. The
+    ``fastest`` gains (which meet the target) stand if no point of the grid does.
     """
     def cost(a: float) -> float:
         b = _least_b(l11, a, b_cap, target)
@@ -373,23 +437,24 @@ def _least_gain(l11: np.ndarray, a_max: float, b_cap: float, target: float
     grid = np.linspace(2 * target, a_max, LEAST_GRID + 1)[1:]
     costs = np.array([cost(float(a)) for a in grid])
     k = int(np.argmin(costs))
-    if k > 0 and math.isinf(costs[k - 1]):  # the optimum is where the interval opens
-        lo, hi = float(grid[k - 1]), float(grid[k])
+    if not math.isfinite(costs[k]):
+        return fastest
+    tries = [float(grid[k])]
+    left = float(grid[k - 1]) if k > 0 else 2 * target  # the grid leaves out a = 2 target
+    if k > 0 and math.isinf(costs[k - 1]):  # the interval opens between grid[k-1] and grid[k]
+        lo, hi = left, float(grid[k])
         for _ in range(100):
             mid = (lo + hi) / 2
             lo, hi = (lo, mid) if math.isfinite(cost(mid)) else (mid, hi)
-        a = hi
-    else:
-        left = float(grid[max(k - 1, 0)])
-        right = float(grid[min(k + 1, grid.size - 1)])
-        found = minimize_scalar(cost, bounds=(left, right), method="bounded",
-                                options={"xatol": 1e-12})
-        a = float(found.x) if math.isfinite(cost(float(found.x))) else float(grid[k])
-        if cost(a) > costs[k]:
-            a = float(grid[k])
+        left = hi
+        tries.append(hi)
+    right = float(grid[min(k + 1, grid.size - 1)])
+    found = minimize_scalar(cost, bounds=(left, right), method="bounded",
+                            options={"xatol": 1e-12})
+    tries.append(float(found.x))
+    a = min(tries, key=cost)
     b = _least_b(l11, a, b_cap, target)
-    assert b is not None
-    return a, b
+    return (a, b) if b is not None else fastest
 
 
 def _defective(mus: np.ndarray, a: float, b: float, rate: float) -> bool:

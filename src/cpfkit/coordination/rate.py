@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RateMargin", "b_interval_for_rate", "b_interval_of", "b_roots", "rate_gap",
-           "rate_margin", "shifted_coefficients"]
+__all__ = ["CLOSED_INTERVAL_RTOL", "RateMargin", "b_interval_for_rate", "b_interval_of", "b_roots",
+           "rate_gap", "rate_margin", "shifted_coefficients"]
 
 
 def shifted_coefficients(a: Any, b: Any, alpha: Any, mu_re: Any, mu_im: Any
@@ -117,20 +117,13 @@ class RateMargin:
         return self.b_interval is not None
 
 
-def b_interval_for_rate(l11_mu: np.ndarray, a: float, alpha: float) -> tuple[float, float] | None:
-    """The open interval of b for which every eigenvalue of A_cl is left of ``-alpha``.
+#: An interval of b whose ends agree to this relative width is taken as empty: where alpha is
+#: the best rate that a allows, the two roots of the gap meet (a double root), and float
+#: eigenvalues (error ~ 1e-16) split a double root by about sqrt(1e-16) = 1e-8.
+CLOSED_INTERVAL_RTOL = 1e-7
 
-    ``l11_mu`` are the eigenvalues of L11 (all with ``Re > 0`` when a vertex is
-    globally reachable); the interval is the intersection of :func:`b_interval_of`
-    over them, or None when it is empty or ``a <= 2 alpha``.
 
-    Examples
-    --------
-    >>> lo, hi = b_interval_for_rate(np.array([1.5 + 0.8660254037844386j,
-    ...                                        1.5 - 0.8660254037844386j]), 2.0, 0.25)
-    >>> round(lo, 6), round(hi, 6)  # L (21), a = 2: rate 0.25 for 0.3135 < b < 4.1865
-    (0.313508, 4.186492)
-    """
+def _intersection(l11_mu: np.ndarray, a: float, alpha: float) -> tuple[float, float] | None:
     if not a > 2 * alpha:
         return None
     lo, hi = 0.0, math.inf
@@ -141,7 +134,32 @@ def b_interval_for_rate(l11_mu: np.ndarray, a: float, alpha: float) -> tuple[flo
         if piece is None:
             return None
         lo, hi = max(lo, piece[0]), min(hi, piece[1])
-    return (lo, hi) if lo < hi else None
+    return lo, hi
+
+
+def b_interval_for_rate(l11_mu: np.ndarray, a: float, alpha: float) -> tuple[float, float] | None:
+    """The open interval of b for which every eigenvalue of A_cl is left of ``-alpha``.
+
+    ``l11_mu`` are the eigenvalues of L11 (all with ``Re > 0`` when a vertex is
+    globally reachable); the interval is the intersection of :func:`b_interval_of`
+    over them, or None when it is empty, narrower than
+    :data:`CLOSED_INTERVAL_RTOL` (it closes within rounding), or ``a <= 2 alpha``.
+
+    Examples
+    --------
+    >>> lo, hi = b_interval_for_rate(np.array([1.5 + 0.8660254037844386j,
+    ...                                        1.5 - 0.8660254037844386j]), 2.0, 0.25)
+    >>> round(lo, 6), round(hi, 6)  # L (21), a = 2: rate 0.25 for 0.3135 < b < 4.1865
+    (0.313508, 4.186492)
+    >>> b_interval_for_rate(np.array([1.5 + 0.8660254037844386j,
+    ...                               1.5 - 0.8660254037844386j]), 2.0, 0.5) is None
+    True
+    """
+    both = _intersection(l11_mu, a, alpha)
+    if both is None:
+        return None
+    lo, hi = both
+    return (lo, hi) if hi > lo * (1 + CLOSED_INTERVAL_RTOL) else None
 
 
 def rate_margin(l11_mu: np.ndarray, a: float, alpha: float) -> RateMargin:
@@ -155,6 +173,12 @@ def rate_margin(l11_mu: np.ndarray, a: float, alpha: float) -> RateMargin:
         elif np.any(np.asarray(l11_mu).real <= 0):
             reason = "no globally reachable vertex: 0 is not a simple eigenvalue of L"
         else:
-            reason = (f"no b > 0 puts every eigenvalue left of -{alpha:.6g} with a = {a:.6g}: "
-                      "the complex eigenvalues of L need a larger a")
+            both = _intersection(l11_mu, a, alpha)
+            if both is not None and both[1] >= both[0]:
+                reason = (f"the interval of b is empty: -{alpha:.6g} is the best abscissa "
+                          f"a = {a:.6g} allows, reached only on the boundary at "
+                          f"b = {both[0]:.6g}; a larger a is needed")
+            else:
+                reason = (f"no b > 0 puts every eigenvalue left of -{alpha:.6g} with "
+                          f"a = {a:.6g}: the complex eigenvalues of L need a larger a")
     return RateMargin(alpha=float(alpha), a=float(a), b_interval=interval, reason=reason)

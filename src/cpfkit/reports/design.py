@@ -3,9 +3,12 @@
 :func:`design` takes a scenario and bounds and
 
 1. chooses the coordination gains (a, b) (:mod:`cpfkit.coordination.design`: a
-   closed form on a real spectrum, IPOPT otherwise) and the path-following gains
-   k1..k4, eps0 (:mod:`cpfkit.symbolic.path_design`, IPOPT on Routh-Hurwitz), each
-   for the fastest rate within the bounds, or for ``target`` with the least gain;
+   closed form on a real spectrum, IPOPT from several points of a grid otherwise) and
+   the path-following gains k1..k4, eps0 (:mod:`cpfkit.symbolic.path_design`: IPOPT
+   on the factorised Hurwitz conditions from the fastest points of a Sobol sample of
+   the box), each for the fastest rate within the bounds, or for ``target`` with the
+   least gain; each design's ``search`` states how its best rate was found and what
+   backs it (:class:`~cpfkit.symbolic.path_design.OptimumSearch`);
 2. puts them into the scenario's text (:func:`~cpfkit.simulation.scenario_file.with_gains`),
    the numbers rounded to the fewest digits that keep every predicted rate;
 3. predicts the rates of the designed scenario and measures them: one simulation
@@ -151,12 +154,13 @@ class DesignResult:
             "designed_for": dict(self.aims),
             "bounds": self.bounds, "gains": self.gains,
             "coordination": {"method": c.method, "rate": c.rate, "best_rate": c.best_rate,
+                             "search": c.search.as_dict(),
                              "met": c.met, "b_cap": c.b_cap, "b_limit": c.b_limit,
                              "defective": c.defective,
                              "force_per_unit_error": c.force},
             "path_following": {"method": pf.method, "rate": pf.rate,
-                               "best_rate": pf.best_rate, "met": pf.met,
-                               "torque_per_unit_error": pf.torque,
+                               "best_rate": pf.best_rate, "search": pf.search.as_dict(),
+                               "met": pf.met, "torque_per_unit_error": pf.torque,
                                "points": [{"v": p.v, "c_c": p.c_c, "robots": list(p.robots),
                                            "rate": r} for p, r in zip(pf.points, pf.rates,
                                                                       strict=True)]},

@@ -60,6 +60,7 @@ def _text(result: DesignResult) -> str:
         f"(before: a = {sc.coordination.a:g}, b = {sc.coordination.b:g}, rate "
         f"{_g(before.coordination_loop.rate if before.coordination_loop else None)}); best "
         f"within the bounds {_g(c.best_rate)}",
+        f"  search: {c.search.statement()}",
         f"  force per unit coordination error b max R_i d_i = {_g(c.force)} N"
         + (" (b capped by --force-max)" if c.b_limit == "force_max" else ""),
         "",
@@ -71,6 +72,7 @@ def _text(result: DesignResult) -> str:
         + " 1/s (before: "
         + ", ".join(_g(p.rate) for p in before.path_following) + f"); best within the bounds "
           f"{_g(pf.best_rate)}",
+        f"  search: {pf.search.statement()}",
         f"  torque per unit error max |dN/dz| = {_g(pf.torque)} N m",
         "",
         "the fleet: coordination errors driven by path following through s_dot (4) decay at "
@@ -96,10 +98,15 @@ def _text(result: DesignResult) -> str:
                 "s" if len(result.warnings) > 1 else "") + " above"
         lines.append(verdict)
     else:
+        loops = {"coordination": c.met, "path-following": pf.met}
+        short = " and the ".join(name for name, met in loops.items() if not met)
+        meets = [name for name, met in loops.items() if met]
         lines.append(f"verdict: NO design within the bounds meets the target "
                      f"{result.target:g} 1/s: the best reachable rates are "
                      f"{_g(c.best_rate)} 1/s (coordination) and {_g(pf.best_rate)} 1/s "
-                     "(path following)")
+                     f"(path following); the {short} loop{'s' if not meets else ''} fall"
+                     f"{'' if not meets else 's'} short"
+                     + (f", the {meets[0]} loop meets it" if meets else ""))
     return "\n".join(lines)
 
 

@@ -31,6 +31,7 @@ from cpfkit.limits import (
     DENSE_LAPLACIAN_MAX,
     DIRECT_MAX_VEHICLES,
     EDGES_LISTED_MAX,
+    LARGE_BLOCK_MIN_VEHICLES,
     POLYNOMIAL_SHOWN_MAX,
     ROUTH_BIT_LIMIT,
     SHOW_ALL_MAX,
@@ -146,6 +147,15 @@ def _laplacian_json(report: EigenReport) -> Any:
                         for i, j, v in zip(L.row, L.col, L.data, strict=True) if v != 0]}
 
 
+def _certification_json(report: EigenReport) -> Any:
+    cert = report.certification
+    if cert is None:
+        return None
+    return {"radius": [_num(r) for r in cert.radius], "real": cert.real.tolist(),
+            "methods": dict(cert.methods), "max_radius": _num(cert.max_radius),
+            "unresolved": cert.unresolved, "notes": list(cert.notes)}
+
+
 def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
     """The JSON form of ``report``.
 
@@ -153,7 +163,10 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
     ``{"format": "coo", "shape", "entries": [[i, j, value], ...]}``, 1-based),
     ``laplacian_eigenvalues`` and ``closed_loop_eigenvalues`` (``[re, im]``
     pairs), ``globally_reachable`` (1-based), ``condition17`` (``lhs``, ``rhs``,
-    ``holds``), ``b_max``, ``a_min``, ``hurwitz``, ``spectral_abscissa``; then
+    ``holds``, ``certified``, ``basis``, ``rhs_bounds``, ``b_max_bounds``),
+    ``certification`` (per eigenvalue ``radius`` and ``real``, the ``methods``,
+    ``max_radius``, ``unresolved``, ``notes``), ``b_max``, ``a_min``,
+    ``hurwitz``, ``spectral_abscissa``; then
     ``gains``, ``radii``, ``coordinated``, ``sink_components``, ``sink_sets``
     (the 1-based vertices of each sink component), ``tightness``
     and ``dense_check`` (``null`` when not computed), ``formation`` (``covered``
@@ -167,7 +180,13 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
         "laplacian": _laplacian_json(report),
         "laplacian_eigenvalues": [_pair(z) for z in report.laplacian_eigenvalues],
         "globally_reachable": list(report.globally_reachable),
-        "condition17": {"lhs": _num(c.lhs), "rhs": _num(c.rhs), "holds": c.holds},
+        "condition17": {"lhs": _num(c.lhs), "rhs": _num(c.rhs), "holds": c.holds,
+                        "certified": c.certified, "basis": c.basis,
+                        "rhs_bounds": (None if c.rhs_bounds is None
+                                       else [_num(v) for v in c.rhs_bounds]),
+                        "b_max_bounds": (None if c.b_max_bounds is None
+                                         else [_num(v) for v in c.b_max_bounds])},
+        "certification": _certification_json(report),
         "b_max": _num(c.b_max),
         "a_min": _num(c.a_min),
         "closed_loop_eigenvalues": [_pair(z) for z in report.closed_loop_eigenvalues],
@@ -227,7 +246,10 @@ def eigen_report_dict(report: EigenReport) -> dict[str, Any]:
         out["link_failures"] = {
             "failures": [{"edge": list(f.edge), "weight": _num(f.weight),
                           "globally_reachable": f.globally_reachable, "rhs": _num(f.rhs),
-                          "b_max": _num(f.b_max), "holds": f.holds, "stable": f.stable}
+                          "b_max": _num(f.b_max), "holds": f.holds, "certified": f.certified,
+                          "b_max_bounds": (None if f.b_max_bounds is None
+                                           else [_num(v) for v in f.b_max_bounds]),
+                          "stable": f.stable}
                          for f in lf.failures],
             "critical": [list(edge) for edge in lf.critical],
             "skipped": lf.skipped or None,
@@ -245,6 +267,39 @@ def _abscissa_text(abscissa: float) -> str:
     return f"{_fmt(abscissa)} (not asymptotically stable: no decay)"
 
 
+def _bounds_text(bounds: tuple[float, float] | None, value: float) -> str:
+    """`` (proven in [lo, hi])`` when the bounds are wider than the printed digits."""
+    if bounds is None or _fmt(bounds[0]) == _fmt(value) == _fmt(bounds[1]):
+        return ""
+    return f" (proven in [{_fmt(bounds[0])}, {_fmt(bounds[1])}])"
+
+
+def _holds_text(holds: bool, certified: bool, basis: str) -> str:
+    if not certified:
+        why = "a large block's search" if basis == "sparse" else "eigenvalue clusters"
+        return f"{_yes(holds)} in floating point only: NOT certified ({why})"
+    return _yes(holds) + {"exact": " (proven exactly)",
+                          "sparse": " (certain: see the large blocks)"}.get(
+        basis, " (proven by eigenvalue enclosures)")
+
+
+def certification_text(report: EigenReport) -> str:
+    """One line on how the Laplacian eigenvalues were decided, and how accurately."""
+    cert = report.certification
+    if cert is None:
+        return "floating point"
+    names = {"single": "one-vehicle", "symmetric": "symmetric",
+             "exact": "exact (charpoly over Q, squarefree, isolated roots)",
+             "enclosure": "LAPACK + residual enclosure",
+             "sparse": "sparse (large blocks)"}
+    text = ", ".join(f"{names.get(m, m)}: {k}" for m, k in cert.methods)
+    if any(m != "sparse" for m, _ in cert.methods):
+        text += f"; dense blocks within {cert.max_radius:.1e}"
+    if cert.unresolved:
+        text += f"; {cert.unresolved} in overlapping clusters (NOT certified)"
+    return text
+
+
 def summary_rows(report: EigenReport) -> list[tuple[str, str]]:
     c = report.condition17
     g = report.graph
@@ -260,12 +315,16 @@ def summary_rows(report: EigenReport) -> list[tuple[str, str]]:
         rows.append(("n - rank(L) (Lin's lemma)",
                      f"{lin.multiplicity} ({'consistent' if lin.consistent else 'INCONSISTENT'})"))
     crit = "" if c.critical is None else f" at mu = {_cfmt(c.critical)}"
+    if report.certification is not None:
+        rows.append(("eigenvalues of L decided by", certification_text(report)))
     rows += [
         ("(17) lhs  a^2/b", _fmt(c.lhs)),
-        ("(17) rhs  max Im(mu)^2/Re(mu), mu != 0", _fmt(c.rhs) + crit),
-        ("(17) holds", _yes(c.holds)),
+        ("(17) rhs  max Im(mu)^2/Re(mu), mu != 0", _fmt(c.rhs) + crit + _bounds_text(
+            c.rhs_bounds, c.rhs)),
+        ("(17) holds", _holds_text(c.holds, c.certified, c.basis)),
         (f"b_max (largest b for a = {_fmt(report.gains.a)})",
-         _fmt(c.b_max) + (" (every mu is real)" if math.isinf(c.b_max) else "")),
+         _fmt(c.b_max) + (" (every mu is real)" if math.isinf(c.b_max) and c.certified else "")
+         + _bounds_text(c.b_max_bounds, c.b_max)),
         (f"a_min (smallest a for b = {_fmt(report.gains.b)})", _fmt(c.a_min)),
         ("closed loop A_cl (20) Hurwitz", _yes(report.hurwitz)),
         ("spectral abscissa max Re(lambda)", _abscissa_text(report.spectral_abscissa)),
@@ -361,8 +420,10 @@ def link_failure_rows(report: EigenReport) -> list[tuple[str, ...]]:
     lf = report.link_failures
     if lf is None:
         return []
-    return [(f"{f.edge[0]}:{f.edge[1]}", _yes(f.globally_reachable), _fmt(f.rhs), _fmt(f.b_max),
-             _yes(f.holds), "yes" if f.stable else "NO (critical)") for f in lf.failures]
+    return [(f"{f.edge[0]}:{f.edge[1]}", _yes(f.globally_reachable), _fmt(f.rhs),
+             _fmt(f.b_max) + _bounds_text(f.b_max_bounds, f.b_max),
+             _yes(f.holds) + ("" if f.certified else " (NOT certified)"),
+             "yes" if f.stable else "NO (critical)") for f in lf.failures]
 
 
 def sink_sets_text(report: EigenReport, limit: int = SINK_SETS_LISTED) -> str:
@@ -402,8 +463,18 @@ def eigen_verdict(report: EigenReport, exit_code: bool = True) -> str:
                 f"sink components {sink_sets_text(report)} hear no one outside themselves and "
                 "cannot agree on xi, so Proposition 2 does not apply")
     elif report.coordinated:
-        how = " (exact certificate)" if exact is not None else ""
+        how = (" (exact certificate)" if exact is not None else
+               " (proven exactly)" if c.basis == "exact" else
+               " (certain by the large blocks' analysis)" if c.basis == "sparse" else
+               " (proven by eigenvalue enclosures)")
         text = f"coordinated: a globally reachable vertex exists and (17) holds{how}"
+    elif not c.certified and exact is None:
+        why = ("the sparse search of a large block is a heuristic" if c.basis == "sparse"
+               else "eigenvalue clusters overlap")
+        text = ("NOT certified: (17) " + ("holds" if c.holds else "fails") + " in floating "
+                f"point, but {why}: its rhs is only known to lie in [{_fmt(c.rhs_bounds[0])}, "
+                f"{_fmt(c.rhs_bounds[1])}], against a^2/b = {_fmt(c.lhs)}"
+                + ("; --exact decides it for n <= 64" if report.n <= 64 else ""))
     elif exact is False and c.holds:
         text = ("NOT coordinated: the exact certificate refutes (17), which holds in floating "
                 "point only within rounding of the boundary")
@@ -488,7 +559,19 @@ def eigen_layout(report: EigenReport) -> ReportLayout:
                        "(eigenvalues of A_cl)",
         blocks=(Table(EIGENVALUE_HEADER, tuple(rows)),),
         notes=((f"... {hidden} more rows (largest Im^2/Re shown; all in --format json)",)
-               if hidden else ()))]
+               if hidden else ())
+        + ((f"the large blocks contribute only the eigenvalues their sparse analysis computed: "
+            f"{report.laplacian_eigenvalues.size} of {report.n} in all",)
+           if report.laplacian_eigenvalues.size < report.n else ()))]
+    cert = report.certification
+    if cert is not None and cert.large:
+        sections.append(Section(
+            "Large blocks (sparse analysis, no dense matrix)",
+            "each strongly connected block of at least "
+            f"{LARGE_BLOCK_MIN_VEHICLES} vehicles: the eigenvalues that decide (17) and the "
+            "abscissa, and what they guarantee",
+            lines=tuple((f"block of {size} vehicles", f"{method}. {guarantee}")
+                        for size, method, guarantee in cert.large)))
     if report.exact is not None:
         sections.append(Section("Exact certificate", report.exact.method,
                                 blocks=(Table(("item", "value"), tuple(exact_rows(report))),)))

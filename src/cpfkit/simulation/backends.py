@@ -18,6 +18,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
+import cpfkit.symbolic.fleet as fleet_model
 from cpfkit.errors import CpfkitError
 from cpfkit.limits import CHUNK
 from cpfkit.symbolic.backend import CASADI
@@ -66,18 +67,10 @@ def laplacian_rows(fleet: FleetData, xi: np.ndarray) -> np.ndarray:
 def casadi_fleet_rate(fleet: FleetData) -> ca.Function:
     """Time derivative of the coupled fleet as a CasADi Function ``X[7 x n] -> X_dot``.
 
-    Column i of ``X`` is the state of robot i; ``(L xi)_i`` is formed from the
-    xi of all robots at the same ``X``; the controller is that of ``fleet.law``.
+    The fleet's model itself is :func:`cpfkit.symbolic.fleet.casadi_fleet_rate` (looked up
+    at each call, so claim C6 and the simulator run one and the same function).
     """
-    funcs = robot_functions(fleet.law, family=fleet.family)
-    n = fleet.n
-    paths = ca.DM(fleet.paths.T)
-    X = ca.MX.sym("X", _STATE, n)
-    xi = funcs["xi"].map(n)(X, paths)
-    lxi = ca.horzcat(*(_LAW.laplacian_row(xi[i], [xi[j] for j in fleet.neighbours[i]], CASADI)
-                       for i in range(n)))
-    rate = funcs["rhs"].map(n)(X, paths, ca.DM(fleet.gains), ca.DM(fleet.leader), lxi)
-    return ca.Function("cpf_fleet_rate", [X], [rate], ["X"], ["rate"])
+    return fleet_model.casadi_fleet_rate(fleet)
 
 
 def casadi_fleet_step(fleet: FleetData) -> ca.Function:

@@ -38,13 +38,14 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, replace
+from fractions import Fraction
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
 from cpfkit._arrays import readonly
-from cpfkit.coordination.condition17 import condition17
+from cpfkit.coordination.condition17 import condition17_of
 from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import has_globally_reachable_vertex
 from cpfkit.graph.spectrum import laplacian_spectrum
@@ -163,7 +164,9 @@ def prop2_covers(scenario: Scenario) -> tuple[bool, bool]:
     """``(reachable, condition17)``: whether Proposition 2 covers the graph and gains.
 
     Cached by graph and gains: the runs of a campaign share a few graphs (its links
-    dropped or not), and the spectrum is the same each time.
+    dropped or not), and the spectrum is the same each time. (17) is decided as the eigen
+    report decides it (:func:`~cpfkit.coordination.condition17.condition17_of`, exactly or by
+    enclosures), and a verdict that is not certified does not count as covered.
 
     Examples
     --------
@@ -171,15 +174,16 @@ def prop2_covers(scenario: Scenario) -> tuple[bool, bool]:
     >>> prop2_covers(default_scenario())
     (True, True)
     """
-    return _prop2_covers(scenario.graph, scenario.coordination.a, scenario.coordination.b)
+    gains = scenario.coordination
+    return _prop2_covers(scenario.graph, gains.a_exact, gains.b_exact)
 
 
 @lru_cache(maxsize=PROP2_CACHE_SIZE)
-def _prop2_covers(graph: Digraph, a: float, b: float) -> tuple[bool, bool]:
+def _prop2_covers(graph: Digraph, a: Fraction, b: Fraction) -> tuple[bool, bool]:
     if not has_globally_reachable_vertex(graph):
         return False, False
-    mu = laplacian_spectrum(graph).nonzero
-    return True, bool(condition17(mu, a, b).holds)
+    cond = condition17_of(laplacian_spectrum(graph), a, b)
+    return True, bool(cond.holds and cond.certified)
 
 
 def psi_e_wraps(psi_e: np.ndarray) -> np.ndarray:

@@ -15,16 +15,19 @@ from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from cpfkit._arrays import readonly
 from cpfkit.errors import ScenarioError
+from cpfkit.symbolic.backend import CASADI
 from cpfkit.symbolic.control_law import PathFollowingLaw, law_options
+from cpfkit.symbolic.coordination_law import CoordinationLaw
 from cpfkit.symbolic.functions import GAIN_NAMES
 from cpfkit.symbolic.path_family import ARC, CurveFamily, PathFamily
-from cpfkit.symbolic.robot import LEADER_NAMES, ROBOT_GAIN_NAMES, STATE_NAMES
+from cpfkit.symbolic.robot import LEADER_NAMES, ROBOT_GAIN_NAMES, STATE_NAMES, robot_functions
 
-__all__ = ["FleetData"]
+__all__ = ["FleetData", "casadi_fleet_rate"]
 
 
 def _finite(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -145,3 +148,23 @@ def _check_copies(paths: np.ndarray, templates: int) -> None:
         if not (scale > 0 and radius > 0):
             raise ScenarioError(f"fleet.paths[{i}] must have scale > 0 and R > 0, got "
                                 f"scale {scale!r}, R {radius!r}")
+
+
+def casadi_fleet_rate(fleet: FleetData) -> ca.Function:
+    """Time derivative of the coupled fleet as a CasADi Function ``X[7 x n] -> X_dot``.
+
+    Column i of ``X`` is the state of robot i; ``(L xi)_i`` (16) is formed from the
+    xi of all robots at the same ``X`` by :meth:`CoordinationLaw.laplacian_row`; the
+    controller is that of ``fleet.law``. The simulator integrates this Function, and
+    claim C6 linearises it.
+    """
+    funcs = robot_functions(fleet.law, family=fleet.family)
+    n = fleet.n
+    paths = ca.DM(fleet.paths.T)
+    X = ca.MX.sym("X", len(STATE_NAMES), n)
+    xi = funcs["xi"].map(n)(X, paths)
+    law = CoordinationLaw()
+    lxi = ca.horzcat(*(law.laplacian_row(xi[i], [xi[j] for j in fleet.neighbours[i]], CASADI)
+                       for i in range(n)))
+    rate = funcs["rhs"].map(n)(X, paths, ca.DM(fleet.gains), ca.DM(fleet.leader), lxi)
+    return ca.Function("cpf_fleet_rate", [X], [rate], ["X"], ["rate"])

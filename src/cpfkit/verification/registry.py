@@ -139,7 +139,8 @@ class ClaimResult:
 
 #: Modules whose import registers claims, in report order (:func:`report_order`).
 _CLAIM_MODULES = ("cpfkit.verification.path_following", "cpfkit.verification.curves",
-                  "cpfkit.verification.linearisation", "cpfkit.verification.coordination")
+                  "cpfkit.verification.linearisation", "cpfkit.verification.coordination",
+                  "cpfkit.verification.closed_loop_jacobian")
 
 #: Registered claims by id, in registration order.
 CLAIMS: dict[str, Claim] = {}
