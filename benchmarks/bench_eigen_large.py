@@ -70,8 +70,7 @@ def strongly_connected(n: int, rng: np.random.Generator) -> np.ndarray:
     return np.vstack([ring, np.column_stack([keys // (n + 1), keys % (n + 1)])])
 
 
-def block(kind: str, n: int) -> tuple[object, bool]:
-    """The sparse block of the graph's one strongly connected component."""
+def graph_of(kind: str, n: int) -> Digraph:
     rng = np.random.default_rng(2023)
     v = np.arange(1, n + 1)
     if kind == "random":
@@ -79,9 +78,30 @@ def block(kind: str, n: int) -> tuple[object, bool]:
     else:
         edges = np.column_stack([v, np.roll(v, -1)])
     weights = np.ones(n) if kind == "ring" else rng.uniform(0.5, 2.0, edges.shape[0])
-    graph = Digraph(n, edges, weights)
+    return Digraph(n, edges, weights)
+
+
+def block(kind: str, n: int) -> tuple[object, bool]:
+    """The sparse block of the graph's one strongly connected component."""
+    graph = graph_of(kind, n)
     structure = block_structure(graph)
     return sparse_block_laplacian(graph, structure, 0), bool(structure.components.sink[0])
+
+
+def reference_rhs(kind: str, n: int) -> tuple[float, str] | None:
+    """An independent value of rhs where one is known without a dense solve.
+
+    The ring's ratio is ``1 + cos(2 pi j / n)``, largest at j = 1. A weighted ring's
+    eigenvalues solve ``prod(1 - mu / w_i) = 1``; near 0, ``mu = -i phi / s1 + phi^2 s2 /
+    (2 s1^3) + ...`` with ``s1 = sum 1/w``, ``s2 = sum 1/w^2``, so its ratio tends to
+    ``2 s1 / s2`` there (the rhs found must come close to it from below).
+    """
+    if kind == "ring":
+        return 1.0 + float(np.cos(2 * np.pi / n)), "exact"
+    if kind == "weighted ring":
+        w = graph_of(kind, n).weights
+        return 2.0 * float(np.sum(1 / w) / np.sum(1 / w**2)), "limit near 0"
+    return None
 
 
 def dense_analysis(L: object, sink: bool) -> dict[str, object]:
@@ -178,15 +198,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
-    header = ("graph", "n", "method", "time [s]", "x dense@1e3", "peak [MB]", "rhs", "b_max",
-              "(17)", "Hurwitz", "abscissa", "agree", "certain", "route")
+    header = ("graph", "n", "method", "time [s]", "x dense@1e3", "peak [MB]", "rhs",
+              "reference rhs", "b_max", "(17)", "Hurwitz", "abscissa", "agree", "certain",
+              "route")
     table = [header]
     for r in rows:
+        ref = reference_rhs(str(r["graph"]), int(r["n"]))
         table.append((r["graph"], f"{r['n']:,}", r["method"], _fmt(r["seconds"], ".3f"),
-                      _fmt(r["ratio"], ".3g"), _fmt(r["peak_mb"], ".0f"), _fmt(r.get("rhs")),
-                      _fmt(r.get("b_max")), _fmt(r.get("holds")), _fmt(r.get("hurwitz")),
-                      _fmt(r.get("abscissa"), ".4g"), _fmt(r.get("agree")),
-                      _fmt(r.get("certified")), str(r["route"])[:60]))
+                      _fmt(r["ratio"], ".3g"), _fmt(r["peak_mb"], ".0f"),
+                      _fmt(r.get("rhs"), ".12g"),
+                      "-" if ref is None else f"{ref[0]:.12g} ({ref[1]})",
+                      _fmt(r.get("b_max"), ".10g"), _fmt(r.get("holds")),
+                      _fmt(r.get("hurwitz")), _fmt(r.get("abscissa"), ".10g"),
+                      _fmt(r.get("agree")), _fmt(r.get("certified")), str(r["route"])))
     widths = [max(len(str(row[i])) for row in table) for i in range(len(header) - 1)]
     print(f"a = {A_GAIN}, b = {B_GAIN}; medians of {args.repeats} runs ({args.big_repeats} at "
           f"n = 100,000); {args.threads} BLAS thread(s) per worker; baseline: the dense method "

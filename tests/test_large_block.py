@@ -93,11 +93,17 @@ def case(name: str) -> tuple[sps.csr_matrix, bool]:
     return _CASES[name]
 
 
+def eigvals(L: sps.csr_matrix) -> np.ndarray:
+    """numpy's dense eigenvalues, on one BLAS thread (ten times faster on shared cores)."""
+    with lb._one_blas_thread():
+        return np.linalg.eigvals(L.toarray())
+
+
 def dense_mu(name: str) -> np.ndarray:
     """The eigenvalues of the dense block, the structural zero of a sink removed."""
     if name not in _DENSE:
         L, sink = case(name)
-        mu = np.linalg.eigvals(L.toarray())
+        mu = eigvals(L)
         if sink:
             mu = np.delete(mu, int(np.argmin(np.abs(mu))))
         _DENSE[name] = mu
@@ -212,10 +218,6 @@ def test_gershgorin_bound_certifies_small_b():
 
 
 # --------------------------------------------------------------------------- closed forms
-def _dense_spectrum(L: sps.csr_matrix) -> np.ndarray:
-    return np.linalg.eigvals(L.toarray())
-
-
 def _same_spectrum(closed: np.ndarray, dense: np.ndarray, tol: float) -> None:
     gaps = np.min(np.abs(closed[:, None] - dense[None, :]), axis=1)
     assert np.max(gaps) < tol
@@ -227,7 +229,7 @@ def test_ring_closed_form_against_dense_and_general():
     L, sink = case("ring")
     circ = circulant_structure(L, sink)
     assert circ is not None and circ.shifts.tolist() == [1] and circ.extra == 0.0
-    _same_spectrum(circ.eigenvalue(np.arange(N)), _dense_spectrum(L), 1e-9)
+    _same_spectrum(circ.eigenvalue(np.arange(N)), eigvals(L), 1e-9)
     closed = analysed("ring", "auto")
     general = analysed("ring", "shift-invert")
     ref = dense_reference("ring")
@@ -272,7 +274,7 @@ def test_scrambled_weighted_circulant_is_found_and_exact(sink):
     assert plan.route == "circulant"
     circ = plan.circulant
     assert circ.weights.size == 3 and circ.extra == (0.0 if sink else 0.125)
-    dense = _dense_spectrum(L)
+    dense = eigvals(L)
     _same_spectrum(circ.eigenvalue(np.arange(k)), dense, 1e-9)
     closed = large_block_analysis(L, sink, A_GAIN, B_GAIN)
     general = large_block_analysis(L, sink, A_GAIN, B_GAIN, method="shift-invert")
@@ -368,6 +370,9 @@ def test_bad_blocks_and_gains_are_rejected():
         large_block_analysis(L, sink, 0.0, B_GAIN)
     with pytest.raises(GainsError, match="b must be finite"):
         large_block_analysis(L, sink, A_GAIN, float("nan"))
+    split = sps.block_diag([L, L], format="csr")
+    with pytest.raises(GraphError, match="one strongly connected component, got 2"):
+        large_block_analysis(split, sink, A_GAIN, B_GAIN)
     with pytest.raises(GraphError, match="method must be one of"):
         large_block_analysis(L, sink, A_GAIN, B_GAIN, method="dense")
 

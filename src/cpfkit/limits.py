@@ -181,25 +181,28 @@ LAW_CACHE_SIZE = 16
 
 # --------------------------------------------------------------------------- large sparse blocks
 # Used by cpfkit.graph.large_block: the eigenvalues of one strongly connected block of L that
-# decide (17) and the Hurwitz verdict, found without any dense k x k matrix. Timings are on the
-# development machine (2 shared cores).
-#: Smallest block handed to the sparse method: below, the dense eigenvalues of the block are
-#: faster (numpy.linalg.eigvals takes about 4 s at k = 2000 and grows as k^3; 87 s at k = 3000).
+# decide (17) and the Hurwitz verdict, found without any dense k x k matrix. Timings are
+# benchmarks/bench_eigen_large.py on the development machine (one BLAS thread).
+#: Smallest block a caller should hand to the sparse method: below, the dense eigenvalues of
+#: the block are about as fast (numpy.linalg.eigvals takes 0.5-1.3 s at k = 1000 and grows as
+#: k^3, about 87 s at k = 3000), and they are all of them.
 LARGE_BLOCK_MIN_VEHICLES = 2000
-#: Largest block the sparse method attempts at all (the fleet limit, MAX_VEHICLES): a circulant
-#: block of this size takes well under a second, a banded one (bandwidth 2) about 20 s.
+#: Largest block the sparse method attempts at all (the fleet limit, MAX_VEHICLES): a
+#: circulant block of this size takes under a second, a banded one (a weighted ring,
+#: bandwidth 1) about 35-70 s and 350 MB.
 LARGE_BLOCK_MAX_VEHICLES = 100_000
 #: Shift-invert route: most entries that the L and U factors of one shifted block may hold, as
 #: bounded before factorizing by k (3 beta + 2), beta the bandwidth after reverse Cuthill-McKee
-#: (SuperLU keeps its fill inside that band): 3e7 complex entries take about 0.5 GB.
+#: (SuperLU, in that order without column permutation, keeps its fill inside that band): 3e7
+#: complex entries take about 0.5 GB.
 LARGE_BLOCK_LU_MAX_ENTRIES = 30_000_000
 #: Shift-invert route: largest k beta^2 (the work of one banded factorization, up to a constant)
-#: attempted; the analysis factorizes about 25 shifted matrices, about 0.2 s each at this work.
+#: attempted; the analysis factorizes 25-45 shifted matrices, about 0.2 s each at this work.
 LARGE_BLOCK_LU_MAX_WORK = 3e9
 #: Matrix-vector (Arnoldi) route, for blocks whose factorization exceeds the two limits above
 #: (random graphs have no narrow band and fill an LU almost completely): largest block
-#: attempted. Its cost is ARPACK's restarts, about 30 s at this size and several minutes at
-#: k = 10,000.
+#: attempted. Its cost is ARPACK's restarts: about 2 s at k = 1000 and 40 s at this size,
+#: growing faster than k, so a random block of 100,000 vehicles is refused.
 LARGE_BLOCK_KRYLOV_MAX_VEHICLES = 10_000
 #: Most restarts of one ARPACK run (shift-invert runs converge in a few; a matrix-vector run
 #: on a dense part of the spectrum may not): the pairs converged by then are used, and a block

@@ -64,20 +64,35 @@ real positive spectrum (certain verdict), and a circulant one is exact.
 
 The limits (sizes, LU entries and work) are in :mod:`cpfkit.limits`; a block
 beyond all of them is refused up front with :class:`~cpfkit.errors.LimitError`.
+
+Use for the whole spectrum (with :mod:`cpfkit.graph.spectrum`): the blocks of a
+:class:`~cpfkit.graph.spectrum.BlockStructure` of at least
+:data:`~cpfkit.limits.LARGE_BLOCK_MIN_VEHICLES` vehicles go through
+``large_block_analysis(sparse_block_laplacian(graph, structure, c),
+structure.components.sink[c], a, b)``, the others through the dense block
+eigenvalues; the fleet's ``rhs`` is the largest over the blocks, ``b_max = a^2 / rhs``,
+and ``A_cl`` is Hurwitz when every block is (its eigenvalue ``-a`` always is), given
+a globally reachable vertex (one sink block). ``plan_large_block`` says beforehand
+which route a block takes, or raises the refusal, without any eigen-solve.
 ARPACK calls back into Python at every step, so signal handlers (SIGINT,
 SIGTERM) interrupt a long analysis promptly.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import functools
+import glob
 import math
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sps
-from scipy.sparse.csgraph import reverse_cuthill_mckee
+from scipy.sparse.csgraph import connected_components, reverse_cuthill_mckee
 from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs, eigsh, splu
 
 from cpfkit._arrays import readonly
@@ -130,8 +145,11 @@ _SHOWN = 8
 #: spectrum many eigenvalues are about as near as the wanted ones and the run would not
 #: converge in any useful time; its converged pairs are used.
 _SCAN_MAXITER = 10
-#: Tolerance of the short run that aims a scanning shift at the spectrum near it.
+#: Tolerance and restarts of the short run that aims a scanning shift at the spectrum near
+#: it: when the spectrum near the shift is dense and far, even the loose run does not
+#: converge, and more restarts would not help either.
 _AIM_TOL = 1e-3
+_AIM_MAXITER = 4
 #: Weight values tried as the generator of a circulant labelling.
 _GENERATORS_TRIED = 4
 
@@ -213,6 +231,12 @@ def _checked_block(L_block: Any, sink: bool) -> sps.csr_matrix:
     if not sink and not np.any(slack > tol):
         raise GraphError("every row of L_block sums to 0 but sink=False (a non-sink block "
                          "has an arc leaving it)")
+    count = connected_components(sps.csr_matrix((np.ones(int(off.sum())),
+                                                 (coo.row[off], coo.col[off])), shape=L.shape),
+                                 directed=True, connection="strong")[0]
+    if count != 1:
+        raise GraphError(f"L_block must be the block of one strongly connected component, got "
+                         f"{count} components")
     return L
 
 
@@ -627,6 +651,59 @@ class _ShiftInvert:
 
 
 # --------------------------------------------------------------------------- ARPACK
+@functools.cache
+def _blas_thread_controls() -> tuple[tuple[Any, Any], ...]:
+    """``(get, set)`` of the thread count of each OpenBLAS that numpy and scipy ship, if any.
+
+    The wheels bundle OpenBLAS next to the package (``scipy.libs``, ``numpy.libs``
+    or ``.dylibs``); a build without it (another BLAS) has none, and nothing is changed.
+    """
+    import numpy
+    import scipy
+
+    names = (("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
+             ("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
+             ("openblas_get_num_threads", "openblas_set_num_threads"))
+    found = []
+    for package in (scipy, numpy):
+        here = os.path.dirname(package.__file__)
+        folders = (os.path.join(os.path.dirname(here), f"{package.__name__}.libs"),
+                   os.path.join(here, ".dylibs"))
+        for path in sorted(p for folder in folders for p in glob.glob(
+                os.path.join(folder, "*openblas*"))):
+            try:
+                lib = ctypes.CDLL(path)
+            except OSError:
+                continue
+            for get_name, set_name in names:
+                get, put = getattr(lib, get_name, None), getattr(lib, set_name, None)
+                if get is not None and put is not None:
+                    get.restype, get.argtypes = ctypes.c_int, []
+                    put.restype, put.argtypes = None, [ctypes.c_int]
+                    found.append((get, put))
+                    break
+    return tuple(found)
+
+
+@contextlib.contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """Run BLAS on one thread inside the block, and restore the thread counts after it.
+
+    ARPACK's BLAS calls are small (n x ncv); OpenBLAS's worker threads only add
+    waiting to them, and far more when the cores are shared (measured: 2.2 s on
+    one thread, 15.6 s on two, for a 1,000-vehicle block on a loaded 2-core machine).
+    """
+    controls = _blas_thread_controls()
+    previous = [(get(), put) for get, put in controls]
+    try:
+        for _, put in previous:
+            put(1)
+        yield
+    finally:
+        for count, put in previous:
+            put(count)
+
+
 @dataclass
 class _Runs:
     """Bookkeeping of the eigen-solves (how many, how many left unconverged)."""
@@ -803,7 +880,7 @@ def _support_points(L: sps.csr_matrix, degrees: np.ndarray,
                             dtype=np.complex128)
         v0 = rng.standard_normal(n) + 1j * rng.standard_normal(n)
         try:
-            _, U = eigsh(op, k=1, which="LA", v0=v0, tol=1e-3, maxiter=100, ncv=min(n, 20))
+            _, U = eigsh(op, k=1, which="LA", v0=v0, tol=1e-3, maxiter=30, ncv=min(n, 20))
         except ArpackNoConvergence as exc:
             U = exc.eigenvectors
         if U.size == 0:
@@ -895,12 +972,12 @@ def _search_shift_invert(W: _Deflated, a: float, b: float, geometry: dict[str, f
         return lam
 
     def aimed_l(z: complex) -> None:
-        rough = on_l(z, nev, _AIM_TOL, _SCAN_MAXITER)
+        rough = on_l(z, nev, _AIM_TOL, _AIM_MAXITER)
         if rough.size:
             on_l(rough[int(np.argmax(_ratios(rough)))], nev, tol, _SCAN_MAXITER)
 
     def aimed_m(sigma: complex) -> None:
-        rough = on_m(sigma, nev, _AIM_TOL, _SCAN_MAXITER)
+        rough = on_m(sigma, nev, _AIM_TOL, _AIM_MAXITER)
         if rough.size:
             on_m(rough[int(np.argmax(rough.real))], nev, tol, _SCAN_MAXITER)
 
@@ -943,7 +1020,7 @@ def _search_shift_invert(W: _Deflated, a: float, b: float, geometry: dict[str, f
 
 
 def _search_krylov(W: _Deflated, a: float, b: float, symmetric: bool, nev: int, rounds: int,
-                   tol: float, rng: np.random.Generator, found: _Found, runs: _Runs) -> int:
+                   tol: float, rng: np.random.Generator, found: _Found, runs: _Runs) -> None:
     """Arnoldi with matrix-vector products only, on W (extremes) and on M (rightmost)."""
     n = W.n
 
@@ -978,7 +1055,6 @@ def _search_krylov(W: _Deflated, a: float, b: float, symmetric: bool, nev: int, 
     lam, V = _arnoldi(m_matvec, 2 * n, np.float64, nev, "LR", tol, rng, runs)
     runs.m_runs += 1
     found.add_closed_loop(lam, V, tol)
-    return 0
 
 
 # --------------------------------------------------------------------------- the result
@@ -1192,6 +1268,15 @@ def large_block_analysis(L_block: Any, sink: bool, a: float, b: float, *,
     L = _checked_block(L_block, bool(sink))
     if plan.route == "circulant":
         return _analyse_circulant(L, plan, a, b)
+    with _one_blas_thread():
+        return _analyse_sparse(L, plan, a, b, nev, shifts, rounds, tol, seed)
+
+
+def _analyse_sparse(L: sps.csr_matrix, plan: LargeBlockPlan, a: float, b: float, nev: int,
+                    shifts: int, rounds: int, tol: float | None,
+                    seed: int) -> LargeBlockAnalysis:
+    """The shift-invert and matrix-vector routes of :func:`large_block_analysis`."""
+    sink = plan.sink
     geometry = _gershgorin(L)
     W = _Deflated(L, bool(sink))
     rng = np.random.default_rng(seed)
@@ -1199,12 +1284,14 @@ def large_block_analysis(L_block: Any, sink: bool, a: float, b: float, *,
     runs = _Runs()
     if plan.route == "shift-invert":
         factorizations = _search_shift_invert(W, a, b, geometry, plan.symmetric, nev, shifts,
-                                              rounds, tol or 1e-10, rng, found, runs)
+                                              rounds, 1e-10 if tol is None else tol, rng,
+                                              found, runs)
         what = (f"shift-invert Arnoldi (sparse LU, reverse Cuthill-McKee bandwidth "
                 f"{plan.bandwidth}): {runs.l_runs} shifts of L, {runs.m_runs} of M, "
                 f"{factorizations} factorizations")
     else:
-        _search_krylov(W, a, b, plan.symmetric, nev, rounds, tol or 1e-8, rng, found, runs)
+        _search_krylov(W, a, b, plan.symmetric, nev, rounds, 1e-8 if tol is None else tol,
+                       rng, found, runs)
         what = (f"Arnoldi with matrix-vector products: {runs.l_runs} targets on L, "
                 f"{runs.m_runs} on M")
     if runs.unconverged:
