@@ -5,7 +5,7 @@ Run from the project root::
     python benchmarks/bench_eigen_large.py [--repeats 3] [--big-repeats 1] [--threads 1]
 
 Each case analyses the block ``L_XX`` of a single strongly connected component with
-:func:`cpfkit.graph.large_block.large_block_analysis` (a = 2, b = 1) and reports the
+:func:`cpfkit.coordination.large_block.large_block_analysis` (a = 2, b = 1) and reports the
 median wall time of ``--repeats`` runs (``--big-repeats`` for n = 100,000), the peak
 memory of the analysis (``ru_maxrss`` of a fresh worker process after the analysis minus
 before it, so imports and building the graph are not counted), and the verdict. The
@@ -41,9 +41,9 @@ from pathlib import Path
 import numpy as np
 from timing import median_time
 
+from cpfkit.coordination.large_block import large_block_analysis, sparse_block_laplacian
 from cpfkit.errors import LimitError
 from cpfkit.graph.digraph import Digraph
-from cpfkit.graph.large_block import large_block_analysis, sparse_block_laplacian
 from cpfkit.graph.spectrum import block_structure
 
 A_GAIN, B_GAIN = 2.0, 1.0

@@ -18,18 +18,18 @@ import numpy as np
 import pytest
 import scipy.sparse as sps
 
-import cpfkit.graph.large_block as lb
+import cpfkit.coordination.large_block as lb
 from cpfkit.coordination.closed_loop import quadratic_roots
 from cpfkit.coordination.condition17 import condition17_from_rhs, im2_over_re
-from cpfkit.errors import GainsError, GraphError, LimitError
-from cpfkit.graph.digraph import Digraph
-from cpfkit.graph.large_block import (
+from cpfkit.coordination.large_block import (
     LargeBlockAnalysis,
     circulant_structure,
     large_block_analysis,
     plan_large_block,
     sparse_block_laplacian,
 )
+from cpfkit.errors import GainsError, GraphError, LimitError
+from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.spectrum import block_matrix, block_structure
 
 N = 1000
@@ -385,7 +385,7 @@ SIGTERM_SCRIPT = textwrap.dedent("""
     import numpy as np
     import scipy.sparse as sps
 
-    import cpfkit.graph.large_block as lb
+    import cpfkit.coordination.large_block as lb
     from cpfkit.cli.main import EXIT_SIGTERM, Terminated
 
 

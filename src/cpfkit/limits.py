@@ -180,7 +180,7 @@ REPR_EDGES = 8
 LAW_CACHE_SIZE = 16
 
 # --------------------------------------------------------------------------- large sparse blocks
-# Used by cpfkit.graph.large_block: the eigenvalues of one strongly connected block of L that
+# Used by cpfkit.coordination.large_block: the eigenvalues of one strongly connected block of L that
 # decide (17) and the Hurwitz verdict, found without any dense k x k matrix. Timings are
 # benchmarks/bench_eigen_large.py on the development machine (one BLAS thread).
 #: Smallest block a caller should hand to the sparse method: below, the dense eigenvalues of

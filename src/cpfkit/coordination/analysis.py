@@ -39,17 +39,17 @@ from cpfkit.coordination.closed_loop import (
 from cpfkit.coordination.condition17 import Condition17, Tightness, condition17_of, tightness
 from cpfkit.coordination.decomposition import decomposition, identity_residuals
 from cpfkit.coordination.gains import CoordinationGains
+from cpfkit.coordination.large_block import (
+    LargeBlockAnalysis,
+    large_block_analysis,
+    sparse_block_laplacian,
+)
 from cpfkit.coordination.link_failure import LinkFailureReport
 from cpfkit.coordination.link_failure import link_failures as link_failure_report
 from cpfkit.coordination.radii import path_radii
 from cpfkit.coordination.rate import RateMargin, rate_margin
 from cpfkit.errors import GainsError
 from cpfkit.graph.digraph import Digraph
-from cpfkit.graph.large_block import (
-    LargeBlockAnalysis,
-    large_block_analysis,
-    sparse_block_laplacian,
-)
 from cpfkit.graph.reachability import LinLemma, globally_reachable_vertices, lin_lemma_check
 from cpfkit.graph.spectrum import (
     BlockStructure,
@@ -352,7 +352,7 @@ def large_blocks(graph: Digraph, structure: BlockStructure, gains: CoordinationG
     """The sparse analyses of the components of at least ``LARGE_BLOCK_MIN_VEHICLES`` vehicles.
 
     Raises :class:`~cpfkit.errors.LimitError` up front for a block that no sparse
-    route fits (see :func:`~cpfkit.graph.large_block.plan_large_block`).
+    route fits (see :func:`~cpfkit.coordination.large_block.plan_large_block`).
     """
     sizes = structure.sizes()
     out = {}

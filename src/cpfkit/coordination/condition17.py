@@ -156,7 +156,7 @@ class Condition17:
     basis : str
         ``"exact"`` (every eigenvalue decided exactly), ``"enclosure"`` (some
         from floating-point enclosures), ``"sparse"`` (a large block analysed
-        by :mod:`cpfkit.graph.large_block`) or ``"float"`` (no certification).
+        by :mod:`cpfkit.coordination.large_block`) or ``"float"`` (no certification).
     """
 
     lhs: float
@@ -309,7 +309,7 @@ def condition17_of(spectrum: LaplacianSpectrum, a: Any, b: Any) -> Condition17:
     """:func:`certified_condition17` on the nonzero eigenvalues of a Laplacian spectrum.
 
     The large blocks analysed sparsely (``spectrum.large``) bring their own
-    verdicts (:class:`~cpfkit.graph.large_block.LargeBlockAnalysis`): (17) holds
+    verdicts (:class:`~cpfkit.coordination.large_block.LargeBlockAnalysis`): (17) holds
     when it holds on the dense blocks and on each of them; it is certified when
     every part is, or when a certified part fails. The rhs bounds take each
     large block's rhs (a lower bound, up to its residuals) and its Gershgorin

@@ -30,7 +30,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 from scipy.sparse.csgraph import connected_components
@@ -41,9 +41,6 @@ from cpfkit.graph.certified import BlockEigenvalues, Factor, block_eigenvalues_c
 from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.reachability import Components, strong_components
 from cpfkit.limits import EXACT_BLOCK_MAX, LARGE_BLOCK_MIN_VEHICLES
-
-if TYPE_CHECKING:
-    from cpfkit.graph.large_block import LargeBlockAnalysis
 
 __all__ = ["BlockStructure", "LaplacianSpectrum", "SpectrumCertification", "block_matrix",
            "block_matrix_exact", "block_structure", "dense_block_spectrum", "l11_eigenvalues",
@@ -229,7 +226,7 @@ class SpectrumCertification:
         Why blocks left the exact path.
     large : tuple of (int, str, str)
         For each large block analysed sparsely: its size, its method and what it
-        guarantees (:class:`~cpfkit.graph.large_block.LargeBlockAnalysis`).
+        guarantees (:class:`~cpfkit.coordination.large_block.LargeBlockAnalysis`).
     """
 
     radius: np.ndarray
@@ -308,7 +305,7 @@ class LaplacianSpectrum:
     blocks: tuple[tuple[int, BlockEigenvalues], ...] = ()
     precise: np.ndarray | None = None
     partial: tuple[tuple[int, int, int], ...] = ()
-    large: tuple[tuple[int, LargeBlockAnalysis], ...] = ()
+    large: tuple[tuple[int, Any], ...] = ()
 
     @property
     def components(self) -> Components:
@@ -382,7 +379,7 @@ def l11_eigenvalues(eigenvalues: np.ndarray, structural_zero: np.ndarray) -> np.
 
 
 def laplacian_spectrum(graph: Digraph, structure: BlockStructure | None = None,
-                       large: Mapping[int, LargeBlockAnalysis] | None = None
+                       large: Mapping[int, Any] | None = None
                        ) -> LaplacianSpectrum:
     """Eigenvalues of ``L`` block by block in SCC order (see the module notes).
 
@@ -391,7 +388,7 @@ def laplacian_spectrum(graph: Digraph, structure: BlockStructure | None = None,
     graph : Digraph
     structure : BlockStructure, optional
     large : mapping of int to LargeBlockAnalysis, optional
-        The sparse analyses (:mod:`cpfkit.graph.large_block`) of the components
+        The sparse analyses (:mod:`cpfkit.coordination.large_block`) of the components
         of at least :data:`~cpfkit.limits.LARGE_BLOCK_MIN_VEHICLES` vehicles,
         by component: such a block contributes the eigenvalues its analysis
         computed (and its structural 0), not all of them, and the spectrum is
@@ -441,7 +438,7 @@ def laplacian_spectrum(graph: Digraph, structure: BlockStructure | None = None,
                     f"laplacian spectrum: a strongly connected component of {k} vehicles is "
                     f"at least limits.LARGE_BLOCK_MIN_VEHICLES = {LARGE_BLOCK_MIN_VEHICLES}; "
                     "rule: such a block is not diagonalised densely, only analysed sparsely "
-                    "for given gains (eigen_report, cpfkit.graph.large_block)")
+                    "for given gains (eigen_report, cpfkit.coordination.large_block)")
             found = large[c]
             mu = np.concatenate([[0.0] if sink else [], found.eigenvalues]).astype(complex)
             m = mu.size

@@ -97,6 +97,8 @@ from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs, eigsh
 
 from cpfkit._arrays import readonly
 from cpfkit._validate import positive_finite
+from cpfkit.coordination.closed_loop import quadratic_roots
+from cpfkit.coordination.condition17 import condition17_from_rhs, im2_over_re
 from cpfkit.errors import GainsError, GraphError, LimitError
 from cpfkit.graph.digraph import Digraph
 from cpfkit.graph.spectrum import BlockStructure
@@ -892,14 +894,10 @@ def _support_points(L: sps.csr_matrix, degrees: np.ndarray,
 
 
 def _ratios(mu: np.ndarray) -> np.ndarray:
-    from cpfkit.coordination.condition17 import im2_over_re  # coordination imports this layer
-
     return im2_over_re(mu)
 
 
 def _roots(mu: np.ndarray, a: float, b: float) -> np.ndarray:
-    from cpfkit.coordination.closed_loop import quadratic_roots  # coordination imports graph
-
     if mu.size == 0:
         return np.zeros(0, dtype=np.complex128)
     l1, l2 = quadratic_roots(mu, a, b)
@@ -1146,7 +1144,6 @@ class LargeBlockAnalysis:
 
 
 def _condition(rhs: float, a: float, b: float) -> tuple[bool, float]:
-    from cpfkit.coordination.condition17 import condition17_from_rhs  # see _ratios
 
     c = condition17_from_rhs(rhs, a, b)
     return bool(c.holds), float(c.b_max)
